@@ -83,3 +83,4 @@ model:
     latent_head_hidden: 4096
     latent_head_depth: 2
     query_init_std: 0.02
+    cell_embedding: false

@@ -89,3 +89,4 @@ model:
     latent_head_hidden: 32
     latent_head_depth: 2
     query_init_std: 0.02
+    cell_embedding: true

@@ -15,6 +15,7 @@ import torch
 from omegaconf import DictConfig
 
 from cowvla.models.vla.config import VLAConfig
+from cowvla.models.vq.config import VQConfig
 from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.sequences import Sequence, collate
 from cowvla.stages.base import plain
@@ -37,7 +38,8 @@ def layout_for(cfg: DictConfig) -> VocabLayout:
 def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_weight: float,
                   group_weights: dict[str, float]) -> VLADecoder:
     config = VLAConfig(**{**plain(cfg.model.vla), "latent_dim": max(1, latent_dim),
-                          "latent_weight": latent_weight, "group_weights": group_weights})
+                          "latent_weight": latent_weight, "group_weights": group_weights,
+                          "image_tokens": VQConfig(**plain(cfg.model.vq)).tokens_per_image})
     return VLADecoder(config, layout)
 
 

@@ -113,6 +113,13 @@ class VLAConfig:
         latent_weight: weight of ‖ẑ − z‖² (1 in pre-training, λ1 in co-fine-tuning); 0 skips
             the latent head.
         group_weights: loss group name → weight of that group's mean cross-entropy.
+        cell_embedding: add a learned embedding of its grid cell (raster index inside its
+            image) to every visual token. Rotary positions only enter attention scores, so
+            without it a visual token's hidden state does not say where in the frame it is;
+            a policy that must head for an object needs exactly that. The paper is silent;
+            the small presets turn it on (see README, "Choices").
+        image_tokens: visual tokens per image (the VQ grid); set by the stage from the
+            tokenizer, needed when ``cell_embedding`` is on.
     """
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
@@ -124,6 +131,8 @@ class VLAConfig:
     group_weights: dict[str, float] = field(
         default_factory=lambda: {"visual_first": 1.0, "visual_future": 1.0}
     )
+    cell_embedding: bool = False
+    image_tokens: int = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.backbone, Mapping):  # built from a plain mapping (YAML)
@@ -149,12 +158,15 @@ def smoke() -> VLAConfig:
         ),
         latent_dim=16,
         latent_head_hidden=32,
+        cell_embedding=True,
+        image_tokens=16,  # the smoke VQ grid (32 px / 8)
     )
 
 
 def cpu() -> VLAConfig:
     """The built-in benchmark's decoder: 4 layers, width 128, trainable on a laptop CPU."""
-    return VLAConfig(backbone=BackboneConfig(), latent_dim=64, latent_head_hidden=256)
+    return VLAConfig(backbone=BackboneConfig(), latent_dim=64, latent_head_hidden=256, cell_embedding=True,
+                     image_tokens=64)  # the cpu VQ grid (64 px / 8)
 
 
 def paper() -> VLAConfig:

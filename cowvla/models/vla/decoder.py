@@ -141,17 +141,39 @@ class VLADecoder(nn.Module):
         self.latent_head = head.to(dtype)
         action_mask = torch.from_numpy(layout.allowed_mask(("action",), ("eoa",)))
         self.register_buffer("action_mask", action_mask, persistent=False)
+        self.cell_embedding = None
+        if config.cell_embedding:
+            if config.image_tokens < 1:
+                raise ValueError(f"cell_embedding needs image_tokens >= 1 (visual tokens per image), got {config.image_tokens}")
+            self.cell_embedding = nn.Embedding(config.image_tokens, hidden, dtype=dtype)
+            nn.init.normal_(self.cell_embedding.weight, std=self.lm.config.initializer_range)
 
     # Building blocks (also used by `generation`) ------------------------------------------
     @property
     def lm_head(self) -> nn.Module:
         return self.lm.get_output_embeddings()
 
-    def embed(self, input_ids: torch.Tensor) -> torch.Tensor:
-        """Token embeddings ``(B, L, H)`` with Q substituted at ``motion_query`` positions."""
+    def embed(self, input_ids: torch.Tensor, visual_before: torch.Tensor | None = None) -> torch.Tensor:
+        """Token embeddings ``(B, L, H)`` with Q substituted at ``motion_query`` positions and,
+        with ``cell_embedding``, each visual token's grid-cell embedding added.
+
+        ``visual_before (B,)`` counts the visual tokens that precede ``input_ids`` in their
+        sequences (cached decoding feeds only the new tokens); ``None`` means none.
+        """
         embeds = self.lm.get_input_embeddings()(input_ids)
         is_q = (input_ids == self.layout.motion_query_id).unsqueeze(-1)  # (B, L, 1)
-        return torch.where(is_q, self.motion_query, embeds)
+        embeds = torch.where(is_q, self.motion_query, embeds)
+        if self.cell_embedding is None:
+            return embeds
+        visual = self.layout.ranges["visual"]
+        is_visual = (input_ids >= visual.start) & (input_ids < visual.stop)
+        # Every image is exactly image_tokens codes in raster order, so a code's cell is its
+        # running count of visual tokens modulo the grid size.
+        count = is_visual.long().cumsum(1) - 1
+        if visual_before is not None:
+            count = count + visual_before.unsqueeze(1)
+        cells = self.cell_embedding(count.clamp(min=0) % self.config.image_tokens)  # (B, L, H)
+        return embeds + cells * is_visual.unsqueeze(-1)
 
     def hidden_states(
         self,
@@ -160,14 +182,16 @@ class VLADecoder(nn.Module):
         position_ids: torch.Tensor | None = None,
         cache=None,
         use_cache: bool = False,
+        visual_before: torch.Tensor | None = None,
     ):
         """Final hidden states ``(B, L, H)`` and the KV cache (``None`` unless ``use_cache``).
 
         ``cache`` is a `transformers` KV cache (``past_key_values`` in older releases); with it,
-        ``input_ids`` are only the new tokens while ``attention_mask`` covers past and new ones.
+        ``input_ids`` are only the new tokens while ``attention_mask`` covers past and new ones,
+        and ``visual_before`` counts the visual tokens already in the cache (see `embed`).
         """
         out = self.lm.base_model(
-            inputs_embeds=self.embed(input_ids),
+            inputs_embeds=self.embed(input_ids, visual_before),
             attention_mask=attention_mask,
             position_ids=position_ids,
             cache=cache,

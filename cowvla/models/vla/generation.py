@@ -81,9 +81,13 @@ def constrained_decode(
     generated: list[torch.Tensor] = []
     logprobs: list[torch.Tensor] = []
     step_ids, step_pos, cache = input_ids, position_ids, None
+    visual = model.layout.ranges["visual"]
+    visual_before = torch.zeros(B, dtype=torch.long, device=device)  # visual tokens already cached
     for _ in range(max_new_tokens):
         if use_cache:
-            hidden, cache = model.hidden_states(step_ids, attention_mask, step_pos, cache, use_cache=True)
+            hidden, cache = model.hidden_states(step_ids, attention_mask, step_pos, cache, use_cache=True,
+                                                visual_before=visual_before)
+            visual_before = visual_before + ((step_ids >= visual.start) & (step_ids < visual.stop)).sum(1)
         else:
             hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids)
         logits = model.lm_head(hidden[:, -1]).float().masked_fill(~allowed_t, float("-inf"))  # (B, V)

@@ -229,3 +229,18 @@ def test_config_from_mapping_and_checks():
         VLAConfig(group_weights={"actions": 1.0})
     with pytest.raises(ValueError, match="divisible"):
         BackboneConfig(hidden_size=130, num_heads=4)
+
+
+def test_cell_embedding_marks_where_a_code_sits(layout):
+    """The same code in two cells of an image gets two embeddings; cells restart each image."""
+    config = smoke()
+    model = VLADecoder(config, layout)
+    g = config.image_tokens
+    code = layout.to_global("visual", [3]).item()
+    ids = torch.tensor([[layout.boi_id] + [code] * g + [layout.eoi_id, layout.boi_id] + [code] * g])
+    e = model.embed(ids)[0]
+    first, second = e[1 : 1 + g], e[3 + g :]
+    assert not torch.allclose(first[0], first[1])
+    torch.testing.assert_close(first, second)
+    text = torch.tensor([[layout.bos_id]])
+    torch.testing.assert_close(model.embed(text)[0, 0], model.lm.get_input_embeddings().weight[layout.bos_id])

@@ -132,3 +132,15 @@ def test_predict_latent_matches_training_forward(model, layout):
         z_train = model(collate(seqs, layout, [np.zeros(D, np.float32)] * 2)).z_hat
     z = predict_latent(model, [s.input_ids[: s.q_position + 1].tolist() for s in seqs])
     torch.testing.assert_close(z, z_train, rtol=1e-5, atol=1e-5)
+
+
+def test_cached_visual_decoding_equals_uncached(model, layout):
+    """The grid-cell embedding must follow the cache: a generated code gets the cell after the
+    codes already decoded, not cell 0."""
+    assert model.cell_embedding is not None
+    seq = build_pretrain([1, 2], list(range(16)), list(range(16)), layout)
+    prompt = [seq.input_ids[: seq.q_position + 2].tolist()]  # ... Q boi
+    cached = generate_visual_tokens(model, prompt, n_tokens=16, use_cache=True)
+    uncached = generate_visual_tokens(model, prompt, n_tokens=16, use_cache=False)
+    assert cached.local_ids == uncached.local_ids
+    np.testing.assert_allclose(cached.logprobs, uncached.logprobs, atol=1e-5)
