@@ -35,12 +35,24 @@ def test_expert_solves_every_kind_of_task_from_eval_states():
 
 def test_perturbed_expert_recovers_and_labels_the_clean_action():
     tasks = [t for t in TASKS for _ in range(2)]
-    env, labels, executed = _run(ScriptedExpert(1, perturb_prob=0.5, perturb_scale=0.8), tasks, list(range(10)))
+    env, labels, executed = _run(ScriptedExpert(1, noise=0.0, perturb_prob=0.5, perturb_scale=0.8), tasks, list(range(10)))
     assert env.success.all()
     differs = (np.abs(labels - executed) > 1e-6).any(-1)
     assert 0.3 < differs.mean() < 0.7  # about half the steps were perturbed
-    _, clean_labels, clean_executed = _run(ScriptedExpert(1), tasks, list(range(10)))
+    _, clean_labels, clean_executed = _run(ScriptedExpert(1, noise=0.0), tasks, list(range(10)))
     np.testing.assert_array_equal(clean_labels, clean_executed)
+
+
+def test_expert_noise_is_executed_and_labels_stay_smooth():
+    """Every executed step carries the noise; the labels are the clean heading, so along one
+    leg consecutive label moves barely change while executed moves jitter by ~noise."""
+    tasks = [get_task("object", 0)] * 4
+    env, labels, executed = _run(ScriptedExpert(2, noise=0.1), tasks, list(range(4)))
+    assert env.success.all()
+    assert (np.abs(labels[..., :2] - executed[..., :2]) > 1e-6).all(-1).mean() > 0.9
+    first_leg = labels[:6, :, :2]  # heading for the object, far from it
+    assert np.abs(np.diff(first_leg, axis=0)).max() < 0.1
+    assert np.abs(np.diff(executed[:6, :, :2], axis=0)).mean() > 0.05
 
 
 def test_expert_is_deterministic_and_varies_between_episodes():

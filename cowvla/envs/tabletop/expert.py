@@ -5,9 +5,12 @@ heads for the object (gripper open), the place point (object held) or the button
 decides from the state alone it recovers from anything: a perturbed step, a dropped object.
 
 Variety per episode: a speed per leg, a curved approach (the heading is rotated by an angle
-that fades out near the target), a random place point inside the region, and Gaussian
-action noise. DART-style perturbation: with probability ``perturb_prob`` a step's *executed*
-action gets extra noise while the *label* stays the expert's clean corrective action.
+that fades out near the target) and a random place point inside the region. Noise, as in
+DART, goes only into the *executed* action: every step gets small Gaussian noise and, with
+probability ``perturb_prob``, a larger perturbation, while the *label* stays the expert's
+clean corrective action from the state reached. So demos visit states off the clean path and
+show the way back, and the labels stay smooth: noisy labels would be unpredictable targets
+and cost FAST tokens (their high-frequency DCT coefficients) that carry nothing.
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ class ScriptedExpert:
     Parameters:
         seed: base seed; an episode's variety is drawn from (seed, env seed, task), so it does
             not depend on which other episodes share the batch.
-        noise: std of Gaussian noise on the motion part of the action (action units).
+        noise: std of the Gaussian noise added to the motion part of every executed action
+            (action units).
         perturb_prob: per-step probability of a DART perturbation.
         perturb_scale: std of the perturbation noise added to the executed action.
     """
@@ -75,8 +79,8 @@ class ScriptedExpert:
         label[:, 2] = np.where(close, 1.0, -1.0)
         executed = np.empty_like(label)
         for b, rng in enumerate(self._rngs):
-            label[b, :2] += rng.normal(0.0, self.noise, 2)
             executed[b] = label[b]
+            executed[b, :2] += rng.normal(0.0, self.noise, 2)
             if rng.random() < self.perturb_prob:
                 executed[b] += rng.normal(0.0, self.perturb_scale, ACTION_DIM)
         return np.clip(label, -1, 1).astype(np.float32), np.clip(executed, -1, 1).astype(np.float32)
