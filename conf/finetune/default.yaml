@@ -2,11 +2,16 @@
 # lambda1=0.1, lambda2=0.01 (Implementation Details).
 n_keyframes: 2
 chunk_len: 10
-window_stride: 2
+window_stride: 5
 lambda1: 0.1
 lambda2: 0.01
 use_query: true
 init_from_pretrain: true
+# Learning curve: closed-loop success on the first curve_episodes_per_task evaluation states
+# of every task every curve_every steps (a multiple of optim.ckpt_every; 0 turns it off),
+# written to the artifact's learning_curve.csv and logged as curve/*.
+curve_every: 300
+curve_episodes_per_task: 3
 optim:
   steps: 1500
   batch_size: 32

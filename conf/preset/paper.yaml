@@ -14,6 +14,7 @@ finetune:
   chunk_len: 10
   lambda1: 0.1
   lambda2: 0.01
+  curve_every: 0  # closed-loop points cost GPU time at this size; set a multiple of ckpt_every to get them
   optim: {steps: 8000, batch_size: 128, lr: 5.0e-5, warmup_steps: 300, ckpt_every: 1000}
 # --- model sizes (generated from the model families' dataclass presets) ---
 model:

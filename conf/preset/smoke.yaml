@@ -19,6 +19,8 @@ lam: {optim: {steps: 3, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every
 pretrain:
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 finetune:
+  curve_every: 2
+  curve_episodes_per_task: 1
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 eval: {episodes_per_task: 1, batch_size: 40, n_videos: 1}
 # --- model sizes (generated from the model families' dataclass presets) ---

@@ -98,6 +98,11 @@ def validate(cfg: DictConfig) -> None:
     _check(ft.lambda2 >= 0, f"finetune.lambda2={ft.lambda2}: must be >= 0")
     _check(ft.n_keyframes >= 1, f"finetune.n_keyframes={ft.n_keyframes}: N must be >= 1")
     _check(ft.chunk_len >= 1, f"finetune.chunk_len={ft.chunk_len}: l_a must be >= 1")
+    _check(ft.curve_every >= 0 and ft.curve_every % ft.optim.ckpt_every == 0,
+           f"finetune.curve_every={ft.curve_every}: expected 0 (off) or a multiple of "
+           f"finetune.optim.ckpt_every={ft.optim.ckpt_every} (curve points are taken at checkpoints)")
+    _check(ft.curve_episodes_per_task >= 1,
+           f"finetune.curve_episodes_per_task={ft.curve_episodes_per_task}: must be >= 1")
     _check(pre.latent_weight >= 0, f"pretrain.latent_weight={pre.latent_weight}: must be >= 0")
     _check(pre.clip_len >= 2, f"pretrain.clip_len={pre.clip_len}: a clip needs >= 2 frames")
     for name in bench.suites:

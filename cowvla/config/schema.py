@@ -124,6 +124,8 @@ class FinetuneConf:
     lambda2: float = 0.01  # keyframe visual-token loss weight
     use_query: bool = True
     init_from_pretrain: bool = True
+    curve_every: int = 0  # closed-loop learning-curve point every this many steps; 0: off
+    curve_episodes_per_task: int = 2  # evaluation states per task at each curve point
     optim: OptimConf = field(default_factory=OptimConf)
 
 

@@ -17,8 +17,10 @@ import numpy as np
 import torch
 
 from cowvla.envs.tabletop import Observation, TaskSpec
+from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.generation import generate_action_chunks
 from cowvla.models.vla.sequences import build_action_prompt
+from cowvla.models.vq.model import VisualTokenizer
 from cowvla.stages.fast import TOKENIZER_DIR
 from cowvla.stages.frames import to_tensor
 from cowvla.stages.vla_common import TextIds, load_decoder
@@ -27,20 +29,37 @@ from cowvla.tokenizers.fast import FastTokenizer
 
 
 class VLAPolicy:
-    """Policy over a ``finetune`` artifact (and the vq / fast / data artifacts it names)."""
+    """Policy over a co-fine-tuned decoder and the tokenizers it was trained with.
 
-    def __init__(self, finetune_dir: Path, device: torch.device | str = "cpu", temperature: float = 0.0, seed: int = 0):
-        self.decoder, meta = load_decoder(Path(finetune_dir), device)
-        self.device = torch.device(device)
-        self.visual = load_tokenizer(Path(meta["vq_dir"]), device)
-        self.fast = FastTokenizer.load(Path(meta["fast_dir"]) / TOKENIZER_DIR)
-        self.text = TextIds(Path(meta["data_dir"]))
-        self.n_keyframes, self.chunk_len = int(meta["n_keyframes"]), int(meta["chunk_len"])
-        self.use_query = bool(meta["use_query"])
+    Parameters:
+        decoder: the co-fine-tuned `VLADecoder` (put in eval mode here).
+        visual: the VQ tokenizer of its keyframes.
+        fast: the FAST tokenizer of its action chunks.
+        text: instruction → text ids.
+        n_keyframes, chunk_len: N and l_a of its training windows.
+        use_query: whether its sequences hold the motion query Q.
+        temperature: 0 for greedy constrained decoding, else sampling temperature.
+        seed: seeds the sampling generator.
+    """
+
+    def __init__(self, decoder: VLADecoder, visual: VisualTokenizer, fast: FastTokenizer, text: TextIds,
+                 n_keyframes: int, chunk_len: int, use_query: bool, temperature: float = 0.0, seed: int = 0):
+        self.decoder, self.visual, self.fast, self.text = decoder.eval(), visual.eval(), fast, text
+        self.device = decoder.motion_query.device
+        self.n_keyframes, self.chunk_len, self.use_query = n_keyframes, chunk_len, use_query
         self.temperature = temperature
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         # FAST chunks of l_a x A values rarely need more tokens than values; the cap bounds a runaway decode.
         self.max_chunk_tokens = self.fast.num_coefficients + 8
+
+    @classmethod
+    def from_artifact(cls, finetune_dir: Path, device: torch.device | str = "cpu", temperature: float = 0.0,
+                      seed: int = 0) -> "VLAPolicy":
+        """The policy of a ``finetune`` artifact (and the vq / fast / data artifacts it names)."""
+        decoder, meta = load_decoder(Path(finetune_dir), device)
+        return cls(decoder, load_tokenizer(Path(meta["vq_dir"]), device),
+                   FastTokenizer.load(Path(meta["fast_dir"]) / TOKENIZER_DIR), TextIds(Path(meta["data_dir"])),
+                   int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed)
 
     def reset(self, tasks: Sequence[TaskSpec]) -> None:
         self.instructions = [self.text(t.instruction) for t in tasks]

@@ -61,7 +61,7 @@ def make_policy(ctx: StageContext):
     from cowvla.policy.vla_policy import VLAPolicy
 
     directory = Path(ev.checkpoint) if ev.checkpoint is not None else ctx.input_path("finetune")
-    return VLAPolicy(directory, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed)
+    return VLAPolicy.from_artifact(directory, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed)
 
 
 def build(ctx: StageContext, out: Path) -> dict:

@@ -17,14 +17,16 @@ from omegaconf import DictConfig
 
 from cowvla.data.samplers import KeyframeSampler
 from cowvla.models.vla.sequences import build_finetune
+from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.stages.base import StageContext, plain
-from cowvla.stages.fast import ChunkIds
+from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
 from cowvla.stages.frames import load_split
 from cowvla.stages.latents import latent_cache
 from cowvla.stages.vla_common import (
     TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
 )
-from cowvla.stages.vq import load_tokens
+from cowvla.stages.vq import load_tokenizer, load_tokens
+from cowvla.tokenizers.fast import FastTokenizer
 from cowvla.training.loop import train
 
 
@@ -85,12 +87,23 @@ def build(ctx: StageContext, out: Path) -> dict:
         missing, unexpected = model.load_state_dict(state, strict=False)
         if unexpected or any(not k.startswith("latent_head") for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
+    curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
     result = train(VLATraining(model), batch_maker(sequences, layout, latents), len(sequences), ft.optim, out,
-                   ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune")
+                   ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune", on_checkpoint=curve)
+    if curve is not None:
+        curve(ft.optim.steps, force=True)
     save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
                               "use_query": ft.use_query, "fast_dir": str(ctx.input_path("fast")),
                               "vq_dir": str(ctx.input_path("vq")), "data_dir": str(data_dir)})
     return training_metrics(sequences, model, result)
+
+
+def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:
+    cfg, ft = ctx.cfg, ctx.cfg.finetune
+    return LearningCurve(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
+                         FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text, ft.n_keyframes, ft.chunk_len,
+                         ft.use_query, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
+                         ft.curve_every, out / CURVE_FILE, ctx.tracker)
 
 
 def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:

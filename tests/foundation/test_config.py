@@ -55,6 +55,7 @@ def test_ablations_change_what_the_table_says():
         (["finetune.lamda1=1"], "override 'finetune.lamda1': no such config key"),
         (["finetune.lambda1=-0.5"], "finetune.lambda1=-0.5: must be >= 0"),
         (["finetune.n_keyframes=0"], "N must be >= 1"),
+        (["finetune.curve_every=150"], "finetune.curve_every=150: expected 0 (off) or a multiple of finetune.optim.ckpt_every=100"),
         (["finetune.n_keyframes=two"], "finetune.n_keyframes=two: expected a value of type Integer"),
         (["lme=foo"], "unknown lme 'foo': expected one of vidtwin, wan"),
         (["benchmark.image_size=50"], "benchmark.image_size=50"),

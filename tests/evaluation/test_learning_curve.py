@@ -1,0 +1,40 @@
+"""The closed-loop learning curve taken while co-fine-tuning."""
+
+import numpy as np
+import pandas as pd
+import torch
+
+from cowvla.models.vla import VLADecoder, smoke
+from cowvla.models.vq.config import VQConfig
+from cowvla.models.vq.model import VisualTokenizer
+from cowvla.policy.learning_curve import LearningCurve
+from cowvla.tokenizers.fast import FastTokenizer
+from cowvla.tokenizers.vocab import VocabLayout
+
+
+def _curve(tmp_path, every=2):
+    torch.manual_seed(0)
+    visual = VisualTokenizer(VQConfig.preset("smoke"))
+    chunks = np.random.default_rng(0).uniform(-1, 1, (64, 10, 3))
+    fast = FastTokenizer.fit(chunks, vocab_size=300)
+    layout = VocabLayout(text_size=16, visual_size=visual.config.codebook_size, action_size=fast.vocab_size)
+    config = smoke()
+    config.image_tokens = visual.tokens_per_image
+    decoder = VLADecoder(config, layout).train()
+    return LearningCurve(decoder, visual, fast, lambda instruction: [1, 2, 3], 2, 10, True, ["goal"], 1, 32, every,
+                         tmp_path / "learning_curve.csv")
+
+
+def test_points_at_multiples_are_recorded_and_survive_a_resume(tmp_path):
+    curve = _curve(tmp_path)
+    curve(1)  # not a multiple of every: nothing
+    assert not curve.path.exists()
+    curve(2)
+    assert curve.decoder.training  # evaluation put it back in training mode
+    resumed = _curve(tmp_path)  # a new process after a kill finds the earlier point on disk
+    resumed(4)
+    resumed(4)  # a repeated step replaces its row
+    rows = pd.read_csv(tmp_path / "learning_curve.csv")
+    assert rows.step.tolist() == [2, 4]
+    assert (rows.n == 10).all() and rows["success/goal"].between(0, 1).all()
+    assert (rows.ci_low <= rows.success).all() and (rows.success <= rows.ci_high).all()
