@@ -79,7 +79,8 @@ def test_random_and_replay_policies_stay_low():
 
 def test_replay_from_the_demo_state_reproduces_the_demo():
     task = get_task("long", 7)
-    demos = collect_episodes([task], 2, seed=9, image_size=32, progress=False)
+    # Without executed-action noise the labels are exactly what was executed.
+    demos = collect_episodes([task], 2, seed=9, image_size=32, progress=False, noise=0.0)
     env = TabletopVecEnv([task, task], 32)
     obs = env.reset([d.seed for d in demos])
     policy = ReplayPolicy(demos)

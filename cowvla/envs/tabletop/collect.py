@@ -31,6 +31,7 @@ def collect_episodes(
     perturb_prob: float = 0.0,
     progress: bool = True,
     batch_size: int = 32,
+    noise: float = 0.1,
 ) -> list[Episode]:
     """Successful expert rollouts, ``episodes_per_task`` per task, ordered by task then episode.
 
@@ -40,13 +41,14 @@ def collect_episodes(
         seed: draws the initial-state seeds (all below the evaluation seeds) and the expert's variety.
         image_size: render size.
         perturb_prob: DART perturbation probability; labels stay the clean expert actions.
+        noise: std of the small noise on every executed step (see `ScriptedExpert`).
         progress: show a tqdm bar.
         batch_size: environments stepped together.
     """
     if episodes_per_task < 1 or batch_size < 1:
         raise ValueError(f"episodes_per_task {episodes_per_task} and batch_size {batch_size} must be >= 1")
     rng = np.random.default_rng(seed)
-    expert = ScriptedExpert(seed, perturb_prob=perturb_prob)
+    expert = ScriptedExpert(seed, noise=noise, perturb_prob=perturb_prob)
     slots = [(task, i) for task in tasks for i in range(episodes_per_task)]
     pending = list(range(len(slots)))
     out: list[Episode | None] = [None] * len(slots)
