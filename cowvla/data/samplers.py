@@ -162,11 +162,13 @@ class KeyframeSampler:
 
     From a start ``t`` the keyframes are frames ``t, t + l_a, …, t + (N-1) l_a`` and chunk ``A_j``
     holds the ``l_a`` actions taken from keyframe ``j`` on, so each chunk follows its keyframe.
-    Windows reaching past the episode end are kept when ``pad_end`` (the default: otherwise
-    the last ``N·l_a - 1`` states of every episode would never be a first keyframe and the policy
-    would never be trained to act there); their missing steps repeat the last action and the
-    last frame and are flagged in ``action_is_pad`` / ``keyframe_is_pad``. With
-    ``pad_end=False`` only windows wholly inside an episode are enumerated.
+    With ``pad_end`` (the default) a window may run past the episode end as long as its *last*
+    keyframe is a real frame; the missing steps of the last chunk repeat the last action (the
+    stop action of a recorded demo) and are flagged in ``action_is_pad``. The rule follows
+    inference: every decision after the first sits in the last keyframe's slot, so every state
+    of an episode appears there, while windows whose later keyframes are copies of the final
+    frame would teach that slot to stop (and stopping is absorbing: the next keyframe looks the
+    same). With ``pad_end=False`` only windows wholly inside an episode are enumerated.
 
     Parameters:
         dataset: a dataset with actions.
@@ -197,7 +199,7 @@ class KeyframeSampler:
                 f"{dataset.root}: {n_keyframes} keyframes x chunk_len {chunk_len} = {self.horizon} steps, "
                 f"longer than every episode (longest {lengths.max()})"
             )
-        last_start = lengths - 1 if pad_end else lengths - self.horizon
+        last_start = lengths - 1 - (n_keyframes - 1) * chunk_len if pad_end else lengths - self.horizon
         self.windows = _windows(lengths, last_start, window_stride)
 
     def __len__(self) -> int:

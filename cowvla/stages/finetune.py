@@ -4,7 +4,9 @@ Sequences ``[T, ṽ1, Q, A1, ṽ2, A2, …, ṽN, A_N]`` from the action-labelle
 N keyframes every l_a steps and the FAST ids of the chunk after each. Loss
 ``Σ CE(A_j) + λ1 ‖ẑ − z(V_1:f)‖² + λ2 Σ CE(ṽ_j)``, where z is the extractor's latent of the
 window's N·l_a frames (resampled to f). Starts from the ``pretrain`` artifact unless the
-variant has none (``wo_la``) or ``finetune.init_from_pretrain=false``.
+variant has none (``wo_la``) or ``finetune.init_from_pretrain=false``. With
+``finetune.curve_every > 0`` the artifact also holds ``learning_curve.csv``: closed-loop success
+of the model during training (see `cowvla.policy.learning_curve`).
 """
 
 from __future__ import annotations

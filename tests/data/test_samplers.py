@@ -72,17 +72,19 @@ def test_keyframe_window_pairs_each_keyframe_with_its_chunk(dataset):
     assert sampler[len(sampler) - 1].episode_index == 1
 
 
-def test_keyframe_windows_past_the_end_are_padded(dataset):
+def test_keyframe_windows_past_the_end_keep_their_last_keyframe_real(dataset):
     ds, episodes = dataset
     sampler = KeyframeSampler(ds, n_keyframes=2, chunk_len=5, window_stride=2)
-    assert sampler.windows[sampler.windows[:, 0] == 2, 1].tolist() == [0, 2, 4, 6]  # every start, even in a 7-frame episode
-    window = sampler[int(np.flatnonzero((sampler.windows == [2, 4]).all(axis=1))[0])]
-    assert window.actions[:, :, 0].tolist() == [[4, 5, 6, 6, 6], [6, 6, 6, 6, 6]]
-    assert window.action_is_pad.tolist() == [[False, False, False, True, True], [True] * 5]
-    assert window.keyframe_is_pad.tolist() == [False, True]
-    assert window.frame_indices.tolist() == [4, 6]
-    assert np.array_equal(window.keyframes, episodes[2].frames[[4, 6]])
-    assert window.clip_frames.tolist() == [4, 5, 6, 6, 6, 6, 6, 6, 6, 6]
+    # The last keyframe (start + 5) must be a real frame: starts 0..14 of 20 frames, 0 of 7.
+    assert sampler.windows[sampler.windows[:, 0] == 0, 1].tolist() == list(range(0, 15, 2))
+    assert sampler.windows[sampler.windows[:, 0] == 2, 1].tolist() == [0]
+    window = sampler[int(np.flatnonzero((sampler.windows == [0, 14]).all(axis=1))[0])]
+    assert window.frame_indices.tolist() == [14, 19]
+    assert window.actions[:, :, 0].tolist() == [[14, 15, 16, 17, 18], [19] * 5]
+    assert window.action_is_pad.tolist() == [[False] * 5, [False, True, True, True, True]]
+    assert not window.keyframe_is_pad.any()
+    assert np.array_equal(window.keyframes, episodes[0].frames[[14, 19]])
+    assert window.clip_frames.tolist() == list(range(14, 20)) + [19] * 4
 
 
 def test_keyframe_sampler_errors(dataset, tmp_path, make_episodes):
