@@ -3,8 +3,9 @@
 Every l_a steps all environments of the batch decide together: the current frame is VQ-encoded
 into a keyframe, the prompt ``[T, ṽ…, Q, A…, ṽ_k, boa]`` holds the last N keyframes and the
 chunks executed after them (the window of N slides forward), and one FAST chunk per
-environment is decoded with constrained decoding and a KV cache, then executed open loop.
-Malformed chunks are repaired (padded/truncated) and counted, never passed on as garbage.
+environment is decoded with constrained decoding (FAST ids, ``eoa``, and exactly l_a × A
+coefficients) and a KV cache, then executed open loop. Should a chunk still be malformed (a
+tokenizer whose tokens have no whole coefficient count), it is repaired and counted.
 """
 
 from __future__ import annotations
@@ -49,8 +50,10 @@ class VLAPolicy:
         self.n_keyframes, self.chunk_len, self.use_query = n_keyframes, chunk_len, use_query
         self.temperature = temperature
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
-        # FAST chunks of l_a x A values rarely need more tokens than values; the cap bounds a runaway decode.
-        self.max_chunk_tokens = self.fast.num_coefficients + 8
+        # Chunks are held to exactly l_a x A coefficients when the tokenizer can say what each
+        # token spends; otherwise the cap bounds a runaway decode and relaxed decoding repairs.
+        self.token_lengths = fast.token_lengths()
+        self.max_chunk_tokens = self.fast.num_coefficients + (1 if self.token_lengths is not None else 8)
 
     @classmethod
     def from_artifact(cls, finetune_dir: Path, device: torch.device | str = "cpu", temperature: float = 0.0,
@@ -79,7 +82,8 @@ class VLAPolicy:
             self.keyframes[b].append(ids[b])
             prompts.append(build_action_prompt(self.instructions[b], list(self.keyframes[b]), list(self.executed[b]),
                                                self.decoder.layout, use_query=self.use_query).input_ids.tolist())
-        out = generate_action_chunks(self.decoder, prompts, self.max_chunk_tokens, self.temperature, self.generator)
+        out = generate_action_chunks(self.decoder, prompts, self.max_chunk_tokens, self.temperature, self.generator,
+                                     token_lengths=self.token_lengths, n_coefficients=self.fast.num_coefficients)
         for b, chunk in enumerate(out.local_ids):
             self.executed[b].append(np.asarray(chunk, dtype=np.int64))
         self.queue = np.clip(self.fast.decode(out.local_ids, strict=False), -1.0, 1.0).astype(np.float32)

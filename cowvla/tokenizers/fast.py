@@ -167,6 +167,18 @@ class FastTokenizer:
     def num_coefficients(self) -> int:
         return self.chunk_length * self.action_dim
 
+    def token_lengths(self) -> np.ndarray | None:
+        """``(vocab_size,)`` int: how many DCT coefficients each token id decodes to, so a decoder
+        can be held to exactly `num_coefficients` (see `generation.generate_action_chunks`).
+
+        ``None`` when the coefficient alphabet needs multi-byte characters: a byte-level token may
+        then end inside a character and has no whole number of coefficients.
+        """
+        if CHAR_BASE + self.max_token - self.min_token >= 128:
+            return None
+        # Byte-level vocabulary entries spell one symbol per byte, and every character is one byte.
+        return np.array([len(self.bpe.id_to_token(i)) for i in range(self.vocab_size)], dtype=np.int64)
+
     # Encoding -----------------------------------------------------------------------------
     def encode(self, chunks: np.ndarray) -> list[list[int]]:
         """Token ids (0-based, local to this tokenizer) of each chunk in ``chunks (B, l_a, A)``."""

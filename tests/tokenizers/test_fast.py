@@ -179,3 +179,12 @@ def test_save_load_round_trip(fitted, tmp_path):
     assert loaded.encode(held_out) == ids
     assert loaded.vocab_size == tok.vocab_size
     np.testing.assert_array_equal(loaded.decode(ids), tok.decode(ids))
+
+
+def test_token_lengths_count_the_coefficients_each_id_decodes_to():
+    chunks = np.random.default_rng(3).uniform(-1, 1, (200, 10, 3))
+    fast = FastTokenizer.fit(chunks, vocab_size=300)
+    lengths = fast.token_lengths()
+    assert lengths.shape == (fast.vocab_size,) and lengths.min() >= 1 and lengths.max() > 1
+    for ids in fast.encode(chunks[:50]):
+        assert lengths[ids].sum() == fast.num_coefficients

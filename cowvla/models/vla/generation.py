@@ -5,7 +5,10 @@ Closed-loop control decodes one FAST action chunk per environment after a prompt
 Prompts of different lengths are left-padded, with an attention mask hiding the pads and
 position ids counting only real tokens, so a row decodes exactly as it would alone. At every
 step the logits outside the allowed ids are set to −inf, so, e.g., an action chunk can only
-hold FAST tokens and its closing ``eoa`` whatever the model prefers.
+hold FAST tokens and its closing ``eoa`` whatever the model prefers. Given each FAST token's
+coefficient count, a chunk is also held to exactly l_a × A coefficients: a token that would
+overshoot is masked and ``eoa`` is allowed only once the count is met, so every chunk decodes
+without repair (BPE tokens cover 1 to many coefficients; a small decoder miscounts otherwise).
 
 `generate_visual_tokens` decodes a fixed number of VQ codes after a prompt ending in ``boi``
 (the future-frame analysis), `predict_latent` returns ẑ for prompts ending in Q. All three
@@ -64,8 +67,13 @@ def constrained_decode(
     temperature: float = 0.0,
     generator: torch.Generator | None = None,
     use_cache: bool = True,
+    costs: np.ndarray | None = None,
+    budget: int = 0,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Decode up to ``max_new_tokens`` global ids per prompt, only ids where ``allowed`` is True.
+
+    With ``costs (V,)`` (what each id spends) a row may only take ids it can still afford out of
+    ``budget`` and may emit ``stop_id`` only once it has spent exactly ``budget``.
 
     Greedy when ``temperature == 0``, else sampling from ``softmax(logits / temperature)``.
     Stops early once every row has emitted ``stop_id``; a finished row keeps emitting
@@ -80,6 +88,8 @@ def constrained_decode(
     finished = torch.zeros(B, dtype=torch.bool, device=device)
     generated: list[torch.Tensor] = []
     logprobs: list[torch.Tensor] = []
+    costs_t = None if costs is None else torch.as_tensor(costs, dtype=torch.long, device=device)
+    spent = torch.zeros(B, dtype=torch.long, device=device)
     step_ids, step_pos, cache = input_ids, position_ids, None
     visual = model.layout.ranges["visual"]
     visual_before = torch.zeros(B, dtype=torch.long, device=device)  # visual tokens already cached
@@ -90,7 +100,14 @@ def constrained_decode(
             visual_before = visual_before + ((step_ids >= visual.start) & (step_ids < visual.stop)).sum(1)
         else:
             hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids)
-        logits = model.lm_head(hidden[:, -1]).float().masked_fill(~allowed_t, float("-inf"))  # (B, V)
+        row_allowed = allowed_t.expand(B, -1)
+        if costs_t is not None:
+            left = budget - spent  # (B,)
+            row_allowed = row_allowed & (costs_t <= left[:, None])
+            if stop_id is not None:
+                row_allowed = row_allowed.clone()
+                row_allowed[:, stop_id] = left == 0
+        logits = model.lm_head(hidden[:, -1]).float().masked_fill(~row_allowed, float("-inf"))  # (B, V)
         if temperature > 0:
             probs = torch.softmax(logits / temperature, dim=-1)
             next_ids = torch.multinomial(probs, 1, generator=generator).squeeze(1)
@@ -99,6 +116,8 @@ def constrained_decode(
         if stop_id is not None:
             next_ids = torch.where(finished, torch.full_like(next_ids, stop_id), next_ids)
             finished |= next_ids == stop_id
+        if costs_t is not None:
+            spent = spent + costs_t[next_ids]
         generated.append(next_ids)
         logprobs.append(torch.log_softmax(logits, dim=-1).gather(1, next_ids.unsqueeze(1)).squeeze(1))
         if stop_id is not None and finished.all():
@@ -126,13 +145,27 @@ def generate_action_chunks(
     temperature: float = 0.0,
     generator: torch.Generator | None = None,
     use_cache: bool = True,
+    token_lengths: np.ndarray | None = None,
+    n_coefficients: int = 0,
 ) -> GeneratedTokens:
-    """One FAST chunk per prompt (each ending in ``boa``), decoded until ``eoa`` or the limit."""
+    """One FAST chunk per prompt (each ending in ``boa``), decoded until ``eoa`` or the limit.
+
+    With ``token_lengths`` (`FastTokenizer.token_lengths`) every chunk holds exactly
+    ``n_coefficients`` coefficients; give ``max_new_tokens >= n_coefficients + 1``.
+    """
     layout = model.layout
     _check_last(prompts, layout.boa_id, "boa")
     allowed = layout.allowed_mask(("action",), ("eoa",))
+    costs = None
+    if token_lengths is not None:
+        if n_coefficients < 1 or max_new_tokens < n_coefficients + 1:
+            raise ValueError(f"n_coefficients={n_coefficients} must be >= 1 and max_new_tokens={max_new_tokens} "
+                             f"at least n_coefficients + 1")
+        actions = layout.ranges["action"]
+        costs = np.zeros(layout.size, dtype=np.int64)
+        costs[actions.start : actions.start + len(token_lengths)] = token_lengths
     tokens, logprobs, finished = constrained_decode(
-        model, prompts, allowed, max_new_tokens, layout.eoa_id, temperature, generator, use_cache
+        model, prompts, allowed, max_new_tokens, layout.eoa_id, temperature, generator, use_cache, costs, n_coefficients
     )
     chunks, scores = [], []
     for row, lp in zip(tokens.tolist(), logprobs.tolist()):

@@ -144,3 +144,22 @@ def test_cached_visual_decoding_equals_uncached(model, layout):
     uncached = generate_visual_tokens(model, prompt, n_tokens=16, use_cache=False)
     assert cached.local_ids == uncached.local_ids
     np.testing.assert_allclose(cached.logprobs, uncached.logprobs, atol=1e-5)
+
+
+def test_length_budget_makes_every_chunk_exactly_decodable(model, layout):
+    """With per-token coefficient counts, each chunk spends exactly the budget and ends in eoa,
+    although the untrained model left alone stops anywhere."""
+    costs = np.random.default_rng(0).integers(1, 4, layout.ranges["action"].size)
+    prompts = _prompts(layout)
+    free = generate_action_chunks(model, prompts, max_new_tokens=13)
+    assert any(costs[c].sum() != 12 for c in free.local_ids)
+    _bias_head(model, layout.eoa_id)  # even a model that wants to stop at once must fill the chunk
+    out = generate_action_chunks(model, prompts, max_new_tokens=13, token_lengths=costs, n_coefficients=12)
+    assert out.finished == [True, True, True]
+    assert all(costs[c].sum() == 12 for c in out.local_ids)
+
+
+def test_length_budget_needs_room_for_the_whole_chunk(model, layout):
+    costs = np.ones(layout.ranges["action"].size, dtype=int)
+    with pytest.raises(ValueError, match="at least n_coefficients"):
+        generate_action_chunks(model, _prompts(layout), max_new_tokens=12, token_lengths=costs, n_coefficients=12)
