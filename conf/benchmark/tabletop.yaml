@@ -5,7 +5,7 @@ fps: 10
 suites: [spatial, object, goal, long]
 video_episodes_per_task: 20
 play_episodes_per_task: 10
-demos_per_task: 25
+demos_per_task: 25         # LIBERO has 50 per task; 25 keeps the VQ encode of the demos to about a minute
 generic_videos: 64
 generic_frames: 32
 perturb_prob: 0.3

@@ -71,4 +71,3 @@ class LearningCurve:
 
     def rows(self) -> pd.DataFrame:
         return pd.read_csv(self.path) if self.path.is_file() else pd.DataFrame()
-
