@@ -61,9 +61,7 @@ class KeyframeWindow:
         actions: ``(N, l_a, A)`` float32; chunk ``j`` is ``actions[start + j*l_a : start + (j+1)*l_a]``.
         action_is_pad: ``(N, l_a)`` bool, True where a step lies past the episode end and repeats
             the last action.
-        keyframe_is_pad: ``(N,)`` bool, True where a keyframe lies past the episode end and repeats
-            the last frame.
-        frame_indices: ``(N,)`` episode positions of the keyframes (clamped to the last frame).
+        frame_indices: ``(N,)`` episode positions of the keyframes (always real frames).
         clip_frames: ``(N * l_a,)`` episode positions of the clip ``V_1:f`` whose latent motion is the
             target (clamped to the last frame).
         episode_index: the episode.
@@ -75,7 +73,6 @@ class KeyframeWindow:
     keyframes: np.ndarray
     actions: np.ndarray
     action_is_pad: np.ndarray
-    keyframe_is_pad: np.ndarray
     frame_indices: np.ndarray
     clip_frames: np.ndarray
     episode_index: int
@@ -219,7 +216,6 @@ class KeyframeSampler:
             keyframes=self.dataset.frames(episode, keyframe_steps),
             actions=actions.reshape(self.n_keyframes, self.chunk_len, -1),
             action_is_pad=is_pad.reshape(self.n_keyframes, self.chunk_len),
-            keyframe_is_pad=is_pad[:: self.chunk_len],
             frame_indices=keyframe_steps,
             clip_frames=steps,
             episode_index=episode,

@@ -68,7 +68,7 @@ def test_keyframe_window_pairs_each_keyframe_with_its_chunk(dataset):
         assert window.actions[j, 0, 0] == window.frame_indices[j]  # chunk j starts at keyframe j
     assert set(window.actions[..., 1].ravel()) == {0}
     assert window.clip_frames.tolist() == list(range(3, 15))
-    assert not window.action_is_pad.any() and not window.keyframe_is_pad.any()
+    assert not window.action_is_pad.any()
     assert sampler[len(sampler) - 1].episode_index == 1
 
 
@@ -82,7 +82,7 @@ def test_keyframe_windows_past_the_end_keep_their_last_keyframe_real(dataset):
     assert window.frame_indices.tolist() == [14, 19]
     assert window.actions[:, :, 0].tolist() == [[14, 15, 16, 17, 18], [19] * 5]
     assert window.action_is_pad.tolist() == [[False] * 5, [False, True, True, True, True]]
-    assert not window.keyframe_is_pad.any()
+    assert (window.frame_indices < len(episodes[0].frames)).all()
     assert np.array_equal(window.keyframes, episodes[0].frames[[14, 19]])
     assert window.clip_frames.tolist() == list(range(14, 20)) + [19] * 4
 

@@ -103,9 +103,8 @@ def constrained_decode(
         row_allowed = allowed_t.expand(B, -1)
         if costs_t is not None:
             left = budget - spent  # (B,)
-            row_allowed = row_allowed & (costs_t <= left[:, None])
+            row_allowed = row_allowed & (costs_t <= left[:, None])  # a new (B, V) tensor
             if stop_id is not None:
-                row_allowed = row_allowed.clone()
                 row_allowed[:, stop_id] = left == 0
         logits = model.lm_head(hidden[:, -1]).float().masked_fill(~row_allowed, float("-inf"))  # (B, V)
         if temperature > 0:
