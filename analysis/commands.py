@@ -190,7 +190,7 @@ def run_cross_recon(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
         result = analyze_cross_recon(dec["structure_recon"][b], dec["cross"][b])
         arm = mask[t0 + steps].any(axis=0)  # every pixel the arm covers during the clip
         truth = demos.state(e)[t0 + steps]
-        shuffled = _safe(shuffled_mask_baseline, result.mean_map, arm, rng)
+        shuffled = np.atleast_1d(_safe(shuffled_mask_baseline, result.mean_map, arm, rng))  # [NaN]: no change
         row = dict(episode=e, start=t0, ee_path_px=path, mask_area=float(arm.mean()),
                    mask_fraction=_safe(mask_fraction, result.mean_map, arm),
                    shuffled_mean=float(shuffled.mean()), shuffled_p95=float(np.percentile(shuffled, 95)))
