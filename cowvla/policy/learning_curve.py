@@ -1,7 +1,7 @@
 """Closed-loop success of the decoder while it co-fine-tunes: the learning curve.
 
 Every ``curve_every`` steps (at a checkpoint, so a resumed run has the earlier points on disk)
-the model being trained is wrapped in a `VLAPolicy` and run on the first
+the model being trained, wrapped in a `VLAPolicy`, runs on the first
 ``episodes_per_task`` evaluation states of every task; one row per point goes to
 ``learning_curve.csv`` in the artifact and ``curve/*`` to the tracker. The points use the
 evaluation's own initial states and only report: nothing is selected on them.
@@ -14,20 +14,16 @@ from pathlib import Path
 import pandas as pd
 
 from cowvla.evaluation import evaluate
-from cowvla.models.vla.decoder import VLADecoder
-from cowvla.models.vq.model import VisualTokenizer
 from cowvla.policy.vla_policy import VLAPolicy
-from cowvla.stages.vla_common import TextIds
-from cowvla.tokenizers.fast import FastTokenizer
 
 CURVE_FILE = "learning_curve.csv"
 
 
 class LearningCurve:
-    """Callable ``curve(step)``: evaluate ``decoder`` now and record the point.
+    """Callable ``curve(step)``: evaluate the policy's decoder now and record the point.
 
     Parameters:
-        decoder, visual, fast, text, n_keyframes, chunk_len, use_query: as for `VLAPolicy`.
+        policy: a `VLAPolicy` around the decoder being trained.
         suites: suites evaluated.
         episodes_per_task: evaluation states per task at each point.
         image_size: render size.
@@ -36,31 +32,29 @@ class LearningCurve:
         tracker: a run tracker or None.
     """
 
-    def __init__(self, decoder: VLADecoder, visual: VisualTokenizer, fast: FastTokenizer, text: TextIds,
-                 n_keyframes: int, chunk_len: int, use_query: bool, suites: list[str], episodes_per_task: int,
-                 image_size: int, every: int, path: Path, tracker=None):
+    def __init__(self, policy: VLAPolicy, suites: list[str], episodes_per_task: int, image_size: int, every: int,
+                 path: Path, tracker=None):
         if every < 1 or episodes_per_task < 1:
             raise ValueError(f"curve every={every} and episodes_per_task={episodes_per_task} must be >= 1")
-        self.decoder, self.visual, self.fast, self.text = decoder, visual, fast, text
-        self.n_keyframes, self.chunk_len, self.use_query = n_keyframes, chunk_len, use_query
-        self.suites, self.episodes_per_task, self.image_size = list(suites), episodes_per_task, image_size
+        self.policy, self.suites, self.episodes_per_task, self.image_size = policy, list(suites), episodes_per_task, image_size
         self.every, self.path, self.tracker = every, path, tracker
 
     def __call__(self, step: int, force: bool = False) -> None:
         if step % self.every and not force:
             return
-        was_training = self.decoder.training
-        policy = VLAPolicy(self.decoder, self.visual, self.fast, self.text, self.n_keyframes, self.chunk_len,
-                           self.use_query)
+        decoder = self.policy.decoder
+        was_training = decoder.training
+        decoder.eval()
+        self.policy.reset_decode_stats()
         try:
-            result = evaluate(policy, self.suites, self.episodes_per_task, self.image_size, progress=False)
+            result = evaluate(self.policy, self.suites, self.episodes_per_task, self.image_size, progress=False)
         finally:
-            self.decoder.train(was_training)
+            decoder.train(was_training)
         average = result.average()
         row = {"step": step, "success": average["success"], "n": average["n"], "ci_low": average["ci_low"],
                "ci_high": average["ci_high"],
                **{f"success/{name}": r["success"] for name, r in result.per_suite().items()},
-               "repair_rate": policy.decode_stats["repair_rate"]}
+               "repair_rate": self.policy.decode_stats["repair_rate"]}
         rows = self.rows()
         rows = rows[rows.step != step] if len(rows) else rows
         pd.concat([rows, pd.DataFrame([row])], ignore_index=True).to_csv(self.path, index=False)

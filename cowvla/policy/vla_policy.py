@@ -69,7 +69,6 @@ class VLAPolicy:
         self.keyframes = [deque(maxlen=self.n_keyframes) for _ in tasks]
         self.executed = [deque(maxlen=self.n_keyframes) for _ in tasks]
         self.queue = np.zeros((len(tasks), 0, self.fast.action_dim), dtype=np.float32)
-        self.fast.reset_decode_stats()
 
     @torch.no_grad()
     def _decide(self, obs: Observation) -> None:
@@ -93,6 +92,10 @@ class VLAPolicy:
             self._decide(obs)
         action, self.queue = self.queue[:, 0], self.queue[:, 1:]
         return action
+
+    def reset_decode_stats(self) -> None:
+        """Start counting chunks and repairs afresh (they accumulate over every batch until then)."""
+        self.fast.reset_decode_stats()
 
     @property
     def decode_stats(self) -> dict:

@@ -20,6 +20,7 @@ from omegaconf import DictConfig
 from cowvla.data.samplers import KeyframeSampler
 from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
+from cowvla.policy.vla_policy import VLAPolicy
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
 from cowvla.stages.frames import load_split
@@ -102,9 +103,10 @@ def build(ctx: StageContext, out: Path) -> dict:
 
 def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:
     cfg, ft = ctx.cfg, ctx.cfg.finetune
-    return LearningCurve(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
-                         FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text, ft.n_keyframes, ft.chunk_len,
-                         ft.use_query, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
+    policy = VLAPolicy(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
+                       FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text, ft.n_keyframes, ft.chunk_len,
+                       ft.use_query)
+    return LearningCurve(policy, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
                          ft.curve_every, out / CURVE_FILE, ctx.tracker)
 
 
