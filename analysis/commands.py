@@ -180,6 +180,12 @@ def run_cross_recon(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
     The figure uses the same baseline (its Structure row is that reconstruction) so its heatmap,
     trajectory and numbers agree. The fractions against the raw input and against the
     structure-only decode are kept in the CSV for comparison.
+
+    ``mask_fraction`` compares frame by frame: the change in frame t against frame t's arm region
+    (the arm at t and at the clip's start), with a shuffled baseline that moves the whole region
+    sequence by one random shift. ``clip_mask_fraction`` is the coarser time-averaged version
+    (mean change map against every pixel the arm covers in the clip), whose large mask makes
+    chance high.
     """
     rng = np.random.default_rng(cfg.analysis.seed)
     demos, windows, steps, motion, structure, dec = _demo_clips(cfg, inputs)
@@ -188,14 +194,20 @@ def run_cross_recon(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
     rows = []
     for b, ((e, t0, path), mask) in enumerate(zip(windows, masks)):
         result = analyze_cross_recon(dec["structure_recon"][b], dec["cross"][b])
+        # Frame t of the cross-recon differs from the still structure clip where the arm is at t
+        # (it appears) and where it was at the clip's start (it leaves): that is frame t's arm region.
+        region = mask[t0 + steps] | mask[t0][None]
         arm = mask[t0 + steps].any(axis=0)  # every pixel the arm covers during the clip
         truth = demos.state(e)[t0 + steps]
-        shuffled = np.atleast_1d(_safe(shuffled_mask_baseline, result.mean_map, arm, rng))  # [NaN]: no change
-        row = dict(episode=e, start=t0, ee_path_px=path, mask_area=float(arm.mean()),
-                   mask_fraction=_safe(mask_fraction, result.mean_map, arm),
-                   shuffled_mean=float(shuffled.mean()), shuffled_p95=float(np.percentile(shuffled, 95)))
+        shuffled = np.atleast_1d(_safe(shuffled_mask_baseline, result.diff, region, rng))  # [NaN]: no change
+        shuffled_clip = np.atleast_1d(_safe(shuffled_mask_baseline, result.mean_map, arm, rng))
+        row = dict(episode=e, start=t0, ee_path_px=path, mask_area=float(region.mean()),
+                   mask_fraction=_safe(mask_fraction, result.diff, region),
+                   shuffled_mean=float(shuffled.mean()), shuffled_p95=float(np.percentile(shuffled, 95)),
+                   clip_mask_area=float(arm.mean()), clip_mask_fraction=_safe(mask_fraction, result.mean_map, arm),
+                   clip_shuffled_mean=float(shuffled_clip.mean()))
         for name, base in (("vs_input", structure[b]), ("vs_structure_only", dec["structure_only"][b])):
-            row[f"mask_fraction_{name}"] = _safe(mask_fraction, analyze_cross_recon(base, dec["cross"][b]).mean_map, arm)
+            row[f"mask_fraction_{name}"] = _safe(mask_fraction, analyze_cross_recon(base, dec["cross"][b]).diff, region)
         try:
             error = trajectory_error(result.trajectory, truth)
             row.update(traj_err_mean=error.mean, traj_err_max=error.max)

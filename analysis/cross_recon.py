@@ -89,7 +89,10 @@ def trajectory_error(estimated: np.ndarray, truth: np.ndarray) -> TrajectoryErro
 
 
 def mask_fraction(diff_map: np.ndarray, mask: np.ndarray) -> float:
-    """Fraction of the total absolute change that falls inside a boolean ``(H, W)`` mask."""
+    """Fraction of the total absolute change that falls inside a boolean mask of the same shape:
+    ``(H, W)`` for a summary map, ``(T, H, W)`` for per-frame change against per-frame masks."""
+    if diff_map.shape != mask.shape:
+        raise ValueError(f"difference map {diff_map.shape} and mask {mask.shape} differ in shape")
     total = float(diff_map.sum())
     if total == 0:
         raise ValueError("the difference map is all zero; there is no change to attribute")
@@ -100,11 +103,12 @@ def shuffled_mask_baseline(diff_map: np.ndarray, mask: np.ndarray, rng: np.rando
     """`mask_fraction` of ``n`` copies of the mask shifted (circularly) to random positions.
 
     A circular shift keeps the mask's shape and area, so the baseline is what an arm-shaped
-    region would collect by chance.
+    region would collect by chance. A ``(T, H, W)`` mask moves by one shift for all its frames,
+    so the shifted region still moves the way the arm did, only somewhere else.
     """
-    height, width = mask.shape
+    height, width = mask.shape[-2:]
     shifts = zip(rng.integers(0, height, n), rng.integers(0, width, n))
-    return np.array([mask_fraction(diff_map, np.roll(mask, (dy, dx), axis=(0, 1))) for dy, dx in shifts])
+    return np.array([mask_fraction(diff_map, np.roll(mask, (dy, dx), axis=(-2, -1))) for dy, dx in shifts])
 
 
 def heatmap_overlay(frame: np.ndarray, diff_map: np.ndarray, vmax: float, alpha: float = 0.5) -> np.ndarray:

@@ -88,6 +88,23 @@ def test_mask_fraction_of_change_inside_mask_beats_shuffled_baseline():
     assert (baseline < observed - 1e-9).mean() > 0.9  # only near-zero shifts land back on the change
 
 
+def test_per_frame_mask_fraction_follows_a_moving_region():
+    # Change that follows a moving square frame by frame: per-frame masks catch all of it, while a
+    # square fixed at the first position catches one frame's worth, and shifted copies of the
+    # moving masks (one shift for every frame) catch little.
+    rng = np.random.default_rng(0)
+    masks = np.zeros((6, 40, 40), bool)
+    for t in range(6):
+        masks[t, 5:11, 4 + 6 * t : 10 + 6 * t] = True
+    diff = np.where(masks, 50.0, 0.0)
+    assert mask_fraction(diff, masks) == pytest.approx(1.0)
+    assert mask_fraction(diff, np.repeat(masks[:1], 6, axis=0)) == pytest.approx(1 / 6)
+    baseline = shuffled_mask_baseline(diff, masks, rng, n=100)
+    assert baseline.mean() < 0.15
+    with pytest.raises(ValueError, match="differ in shape"):
+        mask_fraction(diff, masks[0])
+
+
 def test_mask_fraction_of_uniform_change_is_mask_area():
     mask = np.zeros((10, 10), bool)
     mask[:, :3] = True
