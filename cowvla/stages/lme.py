@@ -124,6 +124,9 @@ def build(ctx: StageContext, out: Path) -> dict:
         frames_true, frames_recon = clip.movedim(2, 1).flatten(0, 1), recon.movedim(2, 1).flatten(0, 1)
         metrics["holdout_psnr"] = float(psnr(frames_recon, frames_true, data_range=2.0).mean())
         metrics["holdout_ssim"] = float(ssim((frames_recon + 1) / 2, (frames_true + 1) / 2).mean())
+        if cfg.lme.kind == "vidtwin" and len(clip) > 1:
+            effects = extractor.swap_effects(clip)
+            metrics.update(holdout_structure_effect=effects["structure"], holdout_motion_effect=effects["motion"])
     metrics["train_samples_per_s"] = result.samples_per_s
     metrics["latent_dim"] = _latent_dim(cfg, extractor)
     torch.save(extractor.state_dict(), out / "model.pt")

@@ -144,3 +144,17 @@ def test_a_few_steps_reduce_reconstruction_loss(smoke_clips):
         losses.append(metrics["rec_loss"])
     assert all(torch.isfinite(torch.tensor(losses)))
     assert min(losses[-3:]) < 0.4 * losses[0], losses
+
+
+def test_swap_effects_show_a_collapsed_motion_branch(smoke_clips):
+    torch.manual_seed(0)
+    model = LatentMotionExtractor(lme_config("smoke")).eval()
+    live = model.swap_effects(smoke_clips)
+    assert live["structure"] > 0 and live["motion"] > 0
+    final = model.motion.up[-2]  # the last Linear before the ReLU: zeroed, motion adds a constant 0
+    torch.nn.init.zeros_(final.weight)
+    torch.nn.init.zeros_(final.bias)
+    dead = model.swap_effects(smoke_clips)
+    assert dead["motion"] == 0.0 and dead["structure"] > 0
+    with pytest.raises(ValueError, match="at least 2 clips"):
+        model.swap_effects(smoke_clips[:1])
