@@ -40,6 +40,8 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     assert set(summary["suites"]) == {"spatial", "object", "goal", "long"}
     assert all(0.0 <= s["success"] <= 1.0 and s["n"] == 10 for s in summary["suites"].values())
     assert next((tmp_path / "artifacts" / "finetune").glob("*/model.pt")).is_file()
+    lme_metrics = json.loads(next((tmp_path / "artifacts" / "lme").glob("*/manifest.json")).read_text())["metrics"]
+    assert lme_metrics["holdout_structure_effect"] >= 0 and lme_metrics["holdout_motion_effect"] >= 0
     curve = pd.read_csv(next((tmp_path / "artifacts" / "finetune").glob("*/learning_curve.csv")))
     assert curve.step.tolist() == [2, 4] and (curve.n == 40).all()  # every 2 steps, one state per task
     assert ((0 <= curve.success) & (curve.success <= 1)).all()

@@ -232,7 +232,7 @@ class LatentMotionExtractor(nn.Module):
     @torch.no_grad()
     def swap_effects(self, clip: torch.Tensor) -> dict[str, float]:
         """How much each part drives the decoded clip: the mean absolute change (0–255 pixel
-        units) when every clip's structure, or its motion, is replaced by the next clip's.
+        units) when every clip's structure, or its motion, is replaced by its batch neighbour's.
 
         A motion effect near 0 says the decoder ignores z_m (the motion branch has collapsed),
         so cross-reconstruction cannot move anything. Needs at least two clips.
@@ -241,9 +241,9 @@ class LatentMotionExtractor(nn.Module):
             raise ValueError(f"swap_effects needs at least 2 clips to swap between, got {len(clip)}")
         enc = self.encode(clip)
         base = self.decode(enc.z_s, enc.z_m_h, enc.z_m_w)
-        nxt = lambda z: z.roll(1, dims=0)  # noqa: E731  (each clip gets the next clip's part)
-        swapped = {"structure": self.decode(nxt(enc.z_s), enc.z_m_h, enc.z_m_w),
-                   "motion": self.decode(enc.z_s, nxt(enc.z_m_h), nxt(enc.z_m_w))}
+        other_s, other_h, other_w = (z.roll(1, dims=0) for z in (enc.z_s, enc.z_m_h, enc.z_m_w))
+        swapped = {"structure": self.decode(other_s, enc.z_m_h, enc.z_m_w),
+                   "motion": self.decode(enc.z_s, other_h, other_w)}
         return {name: float((out.clamp(-1, 1) - base.clamp(-1, 1)).abs().mean() * 127.5) for name, out in swapped.items()}
 
     def forward(self, clip: torch.Tensor) -> LMEOutput:
