@@ -29,9 +29,11 @@ from analysis.cross_recon import (analyze_cross_recon, mask_fraction, plot_cross
 from analysis.efficiency import plot_efficiency
 from analysis.future_frames import plot_future_frames
 from analysis.motion_clusters import cluster_motion, plot_cluster_examples, plot_motion_clusters
+from analysis.policy_probes import collect_states, fit_probes, plot_probes
 from analysis.sensitivity import plot_sensitivity
 from analysis.sm_recon import plot_sm_recon
-from analysis.sources import finished_runs, input_of, latest_run_artifact, pretrain_of_eval, vidtwin_lme
+from analysis.sources import (artifact_at, artifacts, finished_runs, input_of, latest_run_artifact, pretrain_of_eval,
+                              vidtwin_lme)
 from analysis.tables import success_table, write_table
 from cowvla.artifacts import Artifact, write_json_atomic
 from cowvla.commands.sweep import load_sweep, results_table
@@ -41,6 +43,7 @@ from cowvla.errors import UserError
 from cowvla.models.vla.generation import generate_visual_tokens
 from cowvla.models.vla.sequences import build_multiframe_pretrain, build_pretrain
 from cowvla.paths import sweep_names
+from cowvla.policy.vla_policy import VLAPolicy
 from cowvla.stages.frames import to_uint8
 from cowvla.stages.lme import load_extractor
 from cowvla.stages.pipeline import runs_root, store_for
@@ -441,3 +444,31 @@ def run_tables(cfg: DictConfig, results: SweepResults, out: Path) -> Written:
     files = write_table(table, out, results.name)
     metrics = {"rows": len(table.keys), "best_average": float(table.rate["Average"].max())}
     return Written([files.csv, files.md, files.tex], metrics)
+
+
+def find_policy_probes(cfg: DictConfig, overrides: list[str]) -> Found:
+    if cfg.analysis.checkpoint is not None:
+        finetune = artifact_at(cfg.analysis.checkpoint, "finetune", "analysis.checkpoint")
+    else:
+        every = artifacts(store_for(cfg), "finetune")
+        if not every:
+            raise UserError(f"no finetune artifact under {store_for(cfg).root}; run `cowvla train +ablation=motion_cot` "
+                            "first or pass analysis.checkpoint=DIR")
+        finetune = every[-1]
+    return Found(finetune, {"finetune": str(finetune.path)})
+
+
+def run_policy_probes(cfg: DictConfig, finetune: Artifact, out: Path) -> Written:
+    """Ridge probes from the policy's decision-point state (and from the frame's VQ codes) to the
+    end effector, the object to pick, the place region and the expert's action."""
+    _at_least("analysis.probe_episodes", cfg.analysis.probe_episodes, 1)
+    policy = VLAPolicy.from_artifact(finetune.path, pick_device(cfg.device))
+    # The frames must be the size the policy's tokenizer was trained on, whatever the preset now.
+    states = collect_states(policy, list(cfg.eval.suites), cfg.analysis.probe_episodes, policy.visual.config.image_size,
+                            seed=cfg.analysis.seed)
+    table = fit_probes(states)
+    figure = plot_probes(table, out)
+    metrics = {f"r2/{r.features}/{r.target}".replace(" ", "_"): r.r2 for r in table.itertuples()}
+    summary = _write_json(out / "policy_probes.json", {"r2": metrics, "n_states": len(states.targets),
+                                                       "finetune": str(finetune.path)})
+    return Written([figure.png, figure.csv, summary], metrics)

@@ -55,6 +55,8 @@ ANALYSES: dict[str, Analysis] = {
                            commands.find_efficiency, commands.run_efficiency),
     "sensitivity": Analysis("success vs N and l_a from the n_la_grid sweep (appendix)",
                             commands.find_sensitivity, commands.run_sensitivity),
+    "policy-probes": Analysis("linear probes of a fine-tuned policy's decision state: end effector, object, goal, action",
+                              commands.find_policy_probes, commands.run_policy_probes),
     "tables": Analysis("paper-shaped success table of a sweep, CSV/Markdown/LaTeX (Tables 3-6)",
                        commands.find_tables, commands.run_tables),
 }

@@ -64,6 +64,12 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     assert info["stage"] == "finetune" and info["group"] == "default" and info["status"] == "finished"
     assert (runs[0] / "metrics.jsonl").read_text().strip()
 
+    probes = run_cli("analyze", "policy-probes", "device=cpu", f"paths.root={tmp_path}", "tracker=none",
+                     "analysis.probe_episodes=1", timeout=300)
+    assert probes.returncode == 0, probes.stderr[-3000:]
+    table = pd.read_csv(tmp_path / "analysis" / "policy-probes" / "policy_probes.csv")
+    assert set(table["features"]) == {"decision state", "VQ one-hot"} and len(table) == 8 and (table["n_test"] > 0).all()
+
     second = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=none", timeout=300)
     assert second.returncode == 0, second.stderr[-3000:]
     assert set(_stage_lines(second.stdout).values()) == {"reused"}

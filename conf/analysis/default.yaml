@@ -9,3 +9,5 @@ n_examples: 4      # future-frames: demo episodes, one figure row each
 ablations: null    # future-frames [univla_style, cot_vla_style, motion_cot] / efficiency (every ablation) when null
 sweep: null        # sensitivity (null -> n_la_grid); tables needs one (analysis.sweep=NAME)
 seed: 0            # shuffled-mask baseline, KMeans, which clips the examples show
+checkpoint: null   # policy-probes: a finetune artifact folder; null -> the latest one
+probe_episodes: 4  # policy-probes: expert episodes per task of every evaluation suite

@@ -174,6 +174,8 @@ class AnalysisConf:
     ablations: Optional[list[str]] = None  # future-frames / efficiency; None: each one's default list
     sweep: Optional[str] = None  # sensitivity (None: n_la_grid) and tables (required)
     seed: int = 0  # shuffled-mask baseline, KMeans, example choice
+    checkpoint: Optional[str] = None  # policy-probes: a finetune artifact folder; None: the latest one
+    probe_episodes: int = 4  # policy-probes: expert episodes per task of every evaluation suite
 
 
 @dataclass
