@@ -35,8 +35,8 @@ class ProbeStates:
 
     Parameters:
         features: name -> ``(N, D)`` features (the decision-point hidden state, one-hot VQ codes).
-        targets: ``(N, 8)`` end effector, object to pick, centre of the first predicate's region
-            (table units) and the expert's next motion (action units), each ``(x, y)``.
+        targets: ``(N, 8)`` end effector, object to pick, where the first predicate places it
+            (`place_target`; table units) and the expert's next motion (action units), each ``(x, y)``.
         episode: ``(N,)`` episode id, so train and test never share an episode.
     """
 
@@ -46,25 +46,30 @@ class ProbeStates:
 
 
 @torch.no_grad()
-def decision_states(policy: VLAPolicy, images: np.ndarray, text_ids: list[list[int]]) -> np.ndarray:
-    """``(B, H)`` final hidden state at the last token of each first-chunk prompt ``[T, v1, (Q)]``."""
-    ids = policy.visual.encode_ids(to_tensor(images).to(policy.device)).cpu().numpy()
+def decision_states(policy: VLAPolicy, codes: np.ndarray, text_ids: list[list[int]]) -> np.ndarray:
+    """``(B, H)`` final hidden state at the last token of each first-chunk prompt ``[T, v1, (Q)]``
+    built from the frames' VQ ``codes`` ``(B, tokens_per_image)``."""
     layout = policy.decoder.layout
     prompts = [build_action_prompt(t, [v], [], layout, use_query=policy.use_query).input_ids.tolist()
-               for t, v in zip(text_ids, ids)]
+               for t, v in zip(text_ids, codes)]
     input_ids, mask, positions = left_pad(prompts, layout.pad_id, policy.device)
     hidden, _ = policy.decoder.hidden_states(input_ids, mask, positions)
     return hidden[:, -1].float().cpu().numpy()
 
 
-def one_hot_codes(policy: VLAPolicy, images: np.ndarray) -> np.ndarray:
-    """``(B, tokens_per_image · codebook_size)`` one-hot VQ codes of the frames."""
-    with torch.no_grad():
-        ids = policy.visual.encode_ids(to_tensor(images).to(policy.device)).cpu().numpy()
-    size = policy.visual.config.codebook_size
-    out = np.zeros((len(ids), ids.shape[1] * size), dtype=np.float32)
-    out[np.arange(len(ids))[:, None], np.arange(ids.shape[1])[None] * size + ids] = 1.0
+def one_hot(codes: np.ndarray, codebook_size: int) -> np.ndarray:
+    """``(B, tokens_per_image · codebook_size)`` one-hot encoding of VQ ``codes``."""
+    out = np.zeros((len(codes), codes.shape[1] * codebook_size), dtype=np.float32)
+    out[np.arange(len(codes))[:, None], np.arange(codes.shape[1])[None] * codebook_size + codes] = 1.0
     return out
+
+
+def place_target(state, goals) -> np.ndarray:
+    """``(B, 2)`` where the first predicate puts its object: the region centre, or the position of
+    the object to stack on (a stacking goal's centre field is unused)."""
+    rows = np.arange(len(state.ee))
+    ref = goals.ref[:, 0]
+    return np.where((ref >= 0)[:, None], state.obj_pos[rows, np.maximum(ref, 0)], goals.center[:, 0])
 
 
 def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int, image_size: int,
@@ -85,9 +90,11 @@ def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int,
             alive = ~env.done
             if step % every == 0 and alive.any():
                 st, goals = env.state, env.goals
-                features["decision state"].append(decision_states(policy, obs.image, text)[alive])
-                features["VQ one-hot"].append(one_hot_codes(policy, obs.image)[alive])
-                y = np.concatenate([st.ee, st.obj_pos[rows, goals.obj[:, 0]], goals.center[:, 0], label[:, :2]], axis=1)
+                with torch.no_grad():
+                    codes = policy.visual.encode_ids(to_tensor(obs.image).to(policy.device)).cpu().numpy()
+                features["decision state"].append(decision_states(policy, codes, text)[alive])
+                features["VQ one-hot"].append(one_hot(codes, policy.visual.config.codebook_size)[alive])
+                y = np.concatenate([st.ee, st.obj_pos[rows, goals.obj[:, 0]], place_target(st, goals), label[:, :2]], axis=1)
                 targets.append(y[alive])
                 episodes.append(offset + rows[alive])
             if env.done.all():
