@@ -19,6 +19,7 @@ from sklearn.linear_model import RidgeCV
 
 from analysis._figure import FigureFiles, new_figure, save_figure
 from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, eval_seeds, get_tasks
+from cowvla.envs.tabletop.world import goal_centers
 from cowvla.models.vla.generation import left_pad
 from cowvla.models.vla.sequences import build_action_prompt
 from cowvla.policy.vla_policy import VLAPolicy
@@ -36,7 +37,7 @@ class ProbeStates:
     Parameters:
         features: name -> ``(N, D)`` features (the decision-point hidden state, one-hot VQ codes).
         targets: ``(N, 8)`` end effector, object to pick, where the first predicate places it
-            (`place_target`; table units) and the expert's next motion (action units), each ``(x, y)``.
+            (`goal_centers`; table units) and the expert's next motion (action units), each ``(x, y)``.
         episode: ``(N,)`` episode id, so train and test never share an episode.
     """
 
@@ -64,14 +65,6 @@ def one_hot(codes: np.ndarray, codebook_size: int) -> np.ndarray:
     return out
 
 
-def place_target(state, goals) -> np.ndarray:
-    """``(B, 2)`` where the first predicate puts its object: the region centre, or the position of
-    the object to stack on (a stacking goal's centre field is unused)."""
-    rows = np.arange(len(state.ee))
-    ref = goals.ref[:, 0]
-    return np.where((ref >= 0)[:, None], state.obj_pos[rows, np.maximum(ref, 0)], goals.center[:, 0])
-
-
 def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int, image_size: int,
                    every: int = 5, max_steps: int = 40, seed: int = 0) -> ProbeStates:
     """States every ``every`` steps of noise-free expert episodes from the evaluation seeds."""
@@ -94,7 +87,7 @@ def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int,
                     codes = policy.visual.encode_ids(to_tensor(obs.image).to(policy.device)).cpu().numpy()
                 features["decision state"].append(decision_states(policy, codes, text)[alive])
                 features["VQ one-hot"].append(one_hot(codes, policy.visual.config.codebook_size)[alive])
-                y = np.concatenate([st.ee, st.obj_pos[rows, goals.obj[:, 0]], place_target(st, goals), label[:, :2]], axis=1)
+                y = np.concatenate([st.ee, st.obj_pos[rows, goals.obj[:, 0]], goal_centers(st, goals)[:, 0], label[:, :2]], axis=1)
                 targets.append(y[alive])
                 episodes.append(offset + rows[alive])
             if env.done.all():

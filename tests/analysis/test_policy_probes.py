@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from analysis.policy_probes import TARGETS, ProbeStates, fit_probes, one_hot, place_target, plot_probes
-from cowvla.envs.tabletop import TabletopVecEnv, get_tasks
+from analysis.policy_probes import TARGETS, ProbeStates, fit_probes, one_hot, plot_probes
 
 
 def _states(features: np.ndarray, targets: np.ndarray) -> ProbeStates:
@@ -36,15 +35,3 @@ def test_one_hot_marks_each_cell_code():
     out = one_hot(np.array([[2, 0], [1, 1]]), codebook_size=3)
     np.testing.assert_array_equal(out, [[0, 0, 1, 1, 0, 0], [0, 1, 0, 0, 1, 0]])
 
-
-def test_place_target_is_the_base_object_when_stacking_and_the_region_centre_otherwise():
-    tasks = get_tasks("goal")
-    stack = next(t for t in tasks if "on top of" in t.instruction)
-    bowl = next(t for t in tasks if "in the bowl" in t.instruction)
-    env = TabletopVecEnv([stack, bowl], 64)
-    env.reset([0, 0])
-    target = place_target(env.state, env.goals)
-    base = env.goals.ref[0, 0]
-    assert base >= 0 and env.goals.ref[1, 0] < 0
-    np.testing.assert_allclose(target[0], env.state.obj_pos[0, base])
-    np.testing.assert_allclose(target[1], env.goals.center[1, 0])

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from cowvla.envs.tabletop import ACTION_DIM, TabletopVecEnv, eval_seeds, get_task
-from cowvla.envs.tabletop.world import MAX_STEP
+from cowvla.envs.tabletop import ACTION_DIM, TabletopVecEnv, eval_seeds, get_task, get_tasks
+from cowvla.envs.tabletop.world import MAX_STEP, goal_centers
 
 STAY_OPEN = np.array([0.0, 0.0, -1.0])
 
@@ -124,3 +124,16 @@ def test_bad_seeds_and_actions_are_rejected():
         env.step(np.zeros((2, 2)))
     with pytest.raises(ValueError, match="NaN"):
         env.step(np.full((2, ACTION_DIM), np.nan))
+
+
+def test_goal_centre_is_the_base_object_when_stacking_and_the_region_centre_otherwise():
+    tasks = get_tasks("goal")
+    stack = next(t for t in tasks if "on top of" in t.instruction)
+    bowl = next(t for t in tasks if "in the bowl" in t.instruction)
+    env = TabletopVecEnv([stack, bowl], 64)
+    env.reset([0, 0])
+    target = goal_centers(env.state, env.goals)[:, 0]
+    base = env.goals.ref[0, 0]
+    assert base >= 0 and env.goals.ref[1, 0] < 0
+    np.testing.assert_allclose(target[0], env.state.obj_pos[0, base])
+    np.testing.assert_allclose(target[1], env.goals.center[1, 0])

@@ -86,13 +86,20 @@ class Goals(_Batched):
     ref: np.ndarray
 
 
+def goal_centers(state: WorldState, goals: Goals) -> np.ndarray:
+    """``(B, G, 2)`` where each predicate's region is centred now: its fixed centre, or the
+    current position of the object to stack on."""
+    rows = np.arange(len(state.ee))[:, None]
+    stacked = goals.ref >= 0
+    return np.where(stacked[..., None], state.obj_pos[rows, np.maximum(goals.ref, 0)], goals.center)
+
+
 def goal_status(state: WorldState, goals: Goals) -> np.ndarray:
     """``(B, G)`` bool: which predicates hold now. Placing counts once the object is released."""
     rows = np.arange(len(state.ee))[:, None]
     pos = state.obj_pos[rows, goals.obj]  # (B, G, 2)
     stacked = goals.ref >= 0
-    center = np.where(stacked[..., None], state.obj_pos[rows, np.maximum(goals.ref, 0)], goals.center)
-    d = pos - center
+    d = pos - goal_centers(state, goals)
     inside = np.where(goals.circle, (d**2).sum(-1) <= goals.half[..., 0] ** 2, (np.abs(d) <= goals.half).all(-1))
     held = state.held[:, None]
     placed = inside & (held != goals.obj) & (~stacked | (held != goals.ref))
