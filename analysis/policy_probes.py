@@ -20,10 +20,9 @@ from sklearn.linear_model import RidgeCV
 from analysis._figure import FigureFiles, new_figure, save_figure
 from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, eval_seeds, get_tasks
 from cowvla.envs.tabletop.world import goal_centers
-from cowvla.models.vla.generation import left_pad
+from cowvla.models.vla.generation import last_hidden_states
 from cowvla.models.vla.sequences import build_action_prompt
 from cowvla.policy.vla_policy import VLAPolicy
-from cowvla.stages.frames import to_tensor
 
 # Probe target -> the columns of `ProbeStates.targets` it covers.
 TARGETS = {"end effector": [0, 1], "object to pick": [2, 3], "place region": [4, 5], "expert action": [6, 7]}
@@ -53,9 +52,7 @@ def decision_states(policy: VLAPolicy, codes: np.ndarray, text_ids: list[list[in
     layout = policy.decoder.layout
     prompts = [build_action_prompt(t, [v], [], layout, use_query=policy.use_query).input_ids.tolist()
                for t, v in zip(text_ids, codes)]
-    input_ids, mask, positions = left_pad(prompts, layout.pad_id, policy.device)
-    hidden, _ = policy.decoder.hidden_states(input_ids, mask, positions)
-    return hidden[:, -1].float().cpu().numpy()
+    return last_hidden_states(policy.decoder, prompts).float().cpu().numpy()
 
 
 def one_hot(codes: np.ndarray, codebook_size: int) -> np.ndarray:
@@ -83,8 +80,7 @@ def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int,
             alive = ~env.done
             if step % every == 0 and alive.any():
                 st, goals = env.state, env.goals
-                with torch.no_grad():
-                    codes = policy.visual.encode_ids(to_tensor(obs.image).to(policy.device)).cpu().numpy()
+                codes = policy.keyframe_ids(obs.image)
                 features["decision state"].append(decision_states(policy, codes, text)[alive])
                 features["VQ one-hot"].append(one_hot(codes, policy.visual.config.codebook_size)[alive])
                 y = np.concatenate([st.ee, st.obj_pos[rows, goals.obj[:, 0]], goal_centers(st, goals)[:, 0], label[:, :2]], axis=1)

@@ -71,8 +71,13 @@ class VLAPolicy:
         self.queue = np.zeros((len(tasks), 0, self.fast.action_dim), dtype=np.float32)
 
     @torch.no_grad()
+    def keyframe_ids(self, images: np.ndarray) -> np.ndarray:
+        """``(B, tokens_per_image)`` VQ codes of uint8 frames ``(B, H, W, 3)``."""
+        return self.visual.encode_ids(to_tensor(images).to(self.device)).cpu().numpy()
+
+    @torch.no_grad()
     def _decide(self, obs: Observation) -> None:
-        ids = self.visual.encode_ids(to_tensor(obs.image).to(self.device)).cpu().numpy()  # (B, t)
+        ids = self.keyframe_ids(obs.image)  # (B, t)
         prompts = []
         for b in range(len(ids)):
             if len(self.keyframes[b]) == self.n_keyframes:  # slide: drop the oldest keyframe and its chunk

@@ -195,9 +195,15 @@ def generate_visual_tokens(
 
 
 @torch.no_grad()
+def last_hidden_states(model: VLADecoder, prompts: list[list[int]]) -> torch.Tensor:
+    """``(B, H)`` final hidden state at each prompt's last token (prompts left-padded together)."""
+    input_ids, attention_mask, position_ids = left_pad(prompts, model.layout.pad_id, model.motion_query.device)
+    hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids)
+    return hidden[:, -1]
+
+
+@torch.no_grad()
 def predict_latent(model: VLADecoder, prompts: list[list[int]]) -> torch.Tensor:
     """ẑ ``(B, latent_dim)`` for prompts ending in Q (e.g. ``seq.input_ids[: seq.q_position + 1]``)."""
     _check_last(prompts, model.layout.motion_query_id, "motion_query")
-    input_ids, attention_mask, position_ids = left_pad(prompts, model.layout.pad_id, model.motion_query.device)
-    hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids)
-    return model.latent_head(hidden[:, -1])
+    return model.latent_head(last_hidden_states(model, prompts))
