@@ -4,6 +4,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from cowvla.evaluation import evaluate
 from cowvla.models.vla import VLADecoder, smoke
 from cowvla.models.vq.config import VQConfig
 from cowvla.models.vq.model import VisualTokenizer
@@ -44,8 +45,6 @@ def test_points_at_multiples_are_recorded_and_survive_a_resume(tmp_path):
 def test_decode_stats_cover_every_batch_of_an_evaluation(tmp_path):
     """Every batch's chunks are counted, not just the last batch's: all environments of a batch
     decide together every l_a steps until its longest episode ends."""
-    from cowvla.evaluation import evaluate
-
     policy = _curve(tmp_path).policy
     result = evaluate(policy, "goal", episodes_per_task=1, image_size=32, batch_size=4, progress=False)
     steps = result.to_frame().steps.to_numpy()
