@@ -36,6 +36,8 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     first = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=wandb_offline", timeout=300)
     assert first.returncode == 0, first.stderr[-3000:]
     assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "pretrain", "finetune", "eval")}
+    table_head = next(line for line in first.stdout.splitlines() if "(checkpoint)" in line)
+    assert table_head.split()[1:] == ["(checkpoint)", "scripted", "expert_chunks", "random"]
     summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
     assert set(summary["suites"]) == {"spatial", "object", "goal", "long"}
     assert all(0.0 <= s["success"] <= 1.0 and s["n"] == 10 for s in summary["suites"].values())

@@ -1,4 +1,4 @@
-"""``cowvla eval``: score a policy (scripted / random / replay / a trained checkpoint) on every suite.
+"""``cowvla eval``: score a policy (scripted / expert_chunks / random / replay / a trained checkpoint) on every suite.
 
 ``policy=…`` and ``checkpoint=…`` are shorthands for ``eval.policy`` / ``eval.checkpoint``.
 """

@@ -1,7 +1,8 @@
 """``cowvla train``: build a variant's whole chain and print its success table.
 
-The table puts the trained policy beside the scripted expert and a random policy, evaluated on
-the same fixed initial states (both cached after their first run).
+The table puts the trained policy beside the scripted expert, the expert seen through the
+policy's action interface (`expert_chunks`: its chunks through FAST, open loop) and a random
+policy, evaluated on the same fixed initial states (all cached after their first run).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from cowvla.config.compose import compose
 from cowvla.stages.pipeline import run_pipeline
 
-BASELINES = ("scripted", "random")
+BASELINES = ("scripted", "expert_chunks", "random")
 
 
 def _suite_rates(summary: dict) -> dict[str, dict]:

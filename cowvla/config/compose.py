@@ -115,7 +115,15 @@ def validate(cfg: DictConfig) -> None:
     _choice("pretrain.target", pre.target, ("motion", "structure", "wan", "none"))
     _choice("lme.kind", cfg.lme.kind, ("vidtwin", "wan"))
     _choice("lam.kind", cfg.lam.kind, ("none", "lapa", "villa_x"))
-    _choice("eval.policy", cfg.eval.policy, ("checkpoint", "scripted", "random", "replay"))
+    _choice("eval.policy", cfg.eval.policy, ("checkpoint", "scripted", "expert_chunks", "random", "replay"))
+    _choice("eval.initial_states", cfg.eval.initial_states, ("eval", "demos"))
+    if cfg.eval.initial_states == "demos":
+        _check(cfg.eval.episodes_per_task <= bench.demos_per_task,
+               f"eval.episodes_per_task={cfg.eval.episodes_per_task} with eval.initial_states=demos: "
+               f"expected at most benchmark.demos_per_task={bench.demos_per_task}")
+        missing = sorted(set(cfg.eval.suites) - set(bench.suites))
+        _check(not missing, f"eval.suites has {missing} with eval.initial_states=demos; "
+                            f"expected suites the demos cover, benchmark.suites={list(bench.suites)}")
     _choice("tracker.kind", cfg.tracker.kind, ("wandb", "none"))
     _choice("tracker.mode", cfg.tracker.mode, ("offline", "online", "disabled"))
     _choice("device", cfg.device, ("auto", "cpu", "cuda"))

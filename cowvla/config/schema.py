@@ -131,13 +131,14 @@ class FinetuneConf:
 
 @dataclass
 class EvalConf:
-    policy: str = "checkpoint"  # checkpoint | scripted | random | replay
+    policy: str = "checkpoint"  # checkpoint | scripted | expert_chunks | random | replay
     checkpoint: Optional[str] = None
     episodes_per_task: int = 20
     batch_size: int = 100
     n_videos: int = 4
     suites: list[str] = field(default_factory=lambda: list(SUITE_NAMES))
     temperature: float = 0.0
+    initial_states: str = "eval"  # eval (the fixed held-out seeds) | demos (the demos' own, seen in training)
 
 
 @dataclass

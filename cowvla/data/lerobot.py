@@ -379,6 +379,15 @@ class LeRobotDataset:
             seed=int(row.get("seed", 0)),
         )
 
+    def seeds_by_task(self) -> dict[int, list[int]]:
+        """Benchmark task index -> the initial-state seeds of its episodes, in episode order."""
+        if "seed" not in self._episodes:
+            raise DatasetError(f"{self.root / EPISODES_DIR}: no 'seed' column; expected one to replay initial states")
+        out: dict[int, list[int]] = {}
+        for task, seed in zip(self.task_indices.tolist(), self._episodes["seed"].tolist()):
+            out.setdefault(task, []).append(int(seed))
+        return out
+
     def frames(self, episode_index: int, indices: np.ndarray | list[int]) -> np.ndarray:
         """Frames ``(k, H, W, 3)`` uint8 at positions ``indices`` (any order, repeats allowed) of an episode.
 

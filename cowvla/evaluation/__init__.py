@@ -2,10 +2,12 @@
 success statistics (Wilson intervals) and rollout videos."""
 
 from cowvla.evaluation.evaluator import EpisodeRecord, EvalResult, evaluate
-from cowvla.evaluation.policies import Policy, PrivilegedPolicy, RandomPolicy, ReplayPolicy, ScriptedPolicy
+from cowvla.evaluation.policies import (
+    ExpertChunkPolicy, Policy, PrivilegedPolicy, RandomPolicy, ReplayPolicy, ScriptedPolicy,
+)
 from cowvla.evaluation.stats import wilson_interval
 
 __all__ = [
-    "EpisodeRecord", "EvalResult", "Policy", "PrivilegedPolicy", "RandomPolicy", "ReplayPolicy", "ScriptedPolicy",
+    "EpisodeRecord", "EvalResult", "ExpertChunkPolicy", "Policy", "PrivilegedPolicy", "RandomPolicy", "ReplayPolicy", "ScriptedPolicy",
     "evaluate", "wilson_interval",
 ]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -98,6 +98,7 @@ def evaluate(
     video_dir: str | Path | None = None,
     n_videos: int = 0,
     progress: bool = True,
+    initial_states: Mapping[int, Sequence[int]] | None = None,
 ) -> EvalResult:
     """Run ``policy`` on the fixed evaluation states of every task of ``suites``.
 
@@ -110,6 +111,9 @@ def evaluate(
         video_dir: where rollout mp4s go; needed when ``n_videos > 0``.
         n_videos: how many episodes to save, spread over tasks (first seed of each task first).
         progress: show a tqdm bar over episodes.
+        initial_states: task global index -> initial-state seeds to start from instead of the
+            evaluation seeds (the first ``episodes_per_task`` of each), e.g. the demos' own
+            seeds, to compare a policy on states it was trained from with held-out ones.
     """
     suites = (suites,) if isinstance(suites, str) else tuple(suites)
     if not suites:
@@ -119,7 +123,7 @@ def evaluate(
     if n_videos > 0 and video_dir is None:
         raise ValueError(f"n_videos={n_videos} needs a video_dir to write them to")
     jobs = [(task, seed, i) for suite in suites for task in get_tasks(suite)
-            for i, seed in enumerate(eval_seeds(suite, task.index, episodes_per_task))]
+            for i, seed in enumerate(_seeds(task, episodes_per_task, initial_states))]
     filmed = set(sorted(range(len(jobs)), key=lambda j: jobs[j][2])[:n_videos])
     records: list[EpisodeRecord] = []
     with tqdm(total=len(jobs), desc="eval episodes", disable=not progress) as bar:
@@ -135,6 +139,15 @@ def evaluate(
                 write_video(Path(video_dir) / f"{task.suite}_{task.index:02d}_{task.name}_{seed}_{outcome}.mp4", frames)
             bar.update(len(batch))
     return EvalResult(records)
+
+
+def _seeds(task: TaskSpec, n: int, initial_states: Mapping[int, Sequence[int]] | None) -> list[int]:
+    if initial_states is None:
+        return eval_seeds(task.suite, task.index, n)
+    seeds = list(initial_states.get(task.global_index, ()))
+    if len(seeds) < n:
+        raise ValueError(f"task {task.suite}/{task.name} has {len(seeds)} given initial states; expected at least {n}")
+    return seeds[:n]
 
 
 def _run_batch(

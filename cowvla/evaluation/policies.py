@@ -9,14 +9,18 @@ get that channel, so they cannot peek by accident.
 
 from __future__ import annotations
 
+import copy
 from collections import defaultdict
-from typing import Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
 from cowvla.data.episode import Episode
 from cowvla.envs.tabletop import ACTION_DIM, Observation, ScriptedExpert, TabletopVecEnv, TaskSpec
 from cowvla.envs.tabletop.collect import STOP_ACTION
+
+if TYPE_CHECKING:
+    from cowvla.tokenizers.fast import FastTokenizer
 
 
 @runtime_checkable
@@ -55,6 +59,60 @@ class ScriptedPolicy:
 
     def act(self, obs: Observation) -> np.ndarray:
         return self._expert.act(self._env)[1]
+
+
+class ExpertChunkPolicy:
+    """The noise-free expert seen through a learned policy's action interface (privileged).
+
+    Every ``chunk_len`` steps it plans the next chunk by running the expert on a copy of the
+    environment, sends the chunk through the FAST tokenizer and back (when given one), and
+    executes it open loop, as the VLA policy executes its decoded chunks. Its success is the
+    ceiling that chunking and tokenization leave a learned policy: where it is near the
+    expert's, a learned policy's failures lie in what it perceives and decides, not in the
+    action tokens it has to emit.
+
+    Parameters:
+        fast: the tokenizer the learned policy decodes with; None executes the raw chunks.
+        chunk_len: steps per chunk (the decoder's l_a).
+        seed: the expert's seed, as for `ScriptedExpert`.
+    """
+
+    def __init__(self, fast: "FastTokenizer | None" = None, chunk_len: int = 10, seed: int = 0):
+        if chunk_len < 1:
+            raise ValueError(f"chunk_len {chunk_len} must be >= 1")
+        if fast is not None and fast.chunk_length != chunk_len:
+            raise ValueError(f"the FAST tokenizer encodes chunks of {fast.chunk_length} steps; chunk_len is {chunk_len}")
+        self._fast, self._chunk_len = fast, chunk_len
+        self._expert = ScriptedExpert(seed, noise=0.0)
+        self._env: TabletopVecEnv | None = None
+
+    def bind(self, env: TabletopVecEnv) -> None:
+        self._env = env
+
+    def reset(self, tasks: Sequence[TaskSpec]) -> None:
+        if self._env is None or tuple(tasks) != self._env.tasks:
+            raise RuntimeError("ExpertChunkPolicy must be bound to the environment running these tasks; call bind(env) first")
+        self._t = 0
+
+    def act(self, obs: Observation) -> np.ndarray:
+        if self._t % self._chunk_len == 0:
+            self._chunk = self._plan_chunk()
+        action = self._chunk[:, self._t % self._chunk_len]
+        self._t += 1
+        return action
+
+    def _plan_chunk(self) -> np.ndarray:
+        """``(B, chunk_len, ACTION_DIM)``: the expert's next steps from the current state."""
+        lookahead = copy.deepcopy(self._env)
+        steps = []
+        for _ in range(self._chunk_len):
+            label, _ = self._expert.act(lookahead)  # noise-free: executed == label
+            lookahead.step(label)
+            steps.append(label)
+        chunk = np.stack(steps, axis=1)
+        if self._fast is not None:
+            chunk = self._fast.decode(self._fast.encode(chunk), strict=True)
+        return np.clip(chunk, -1.0, 1.0).astype(np.float32)
 
 
 class RandomPolicy:

@@ -2,9 +2,13 @@
 
 Policies (``eval.policy``): ``checkpoint`` — the variant's co-fine-tuned decoder (or a
 finetune artifact given as ``eval.checkpoint``); ``scripted`` — the expert; ``random``;
-``replay`` — a recorded demo of the same task from another initial state, open loop.
+``replay`` — a recorded demo of the same task from another initial state, open loop;
+``expert_chunks`` — the noise-free expert's chunks of ``finetune.chunk_len`` steps sent
+through the run's FAST tokenizer and executed open loop (the action interface's ceiling).
 Writes ``summary.json`` (per task, per suite, average; counts and Wilson 95% intervals),
 ``episodes.csv``, ``table.txt`` and a few rollout videos, and logs them to W&B.
+``eval.initial_states=demos`` starts every episode from a demo's own initial state instead
+(seen in training), so the gap to the held-out states separates fitting from generalising.
 """
 
 from __future__ import annotations
@@ -17,17 +21,22 @@ from omegaconf import DictConfig
 from cowvla.artifacts import MANIFEST
 from cowvla.data.lerobot import LeRobotDataset
 from cowvla.errors import UserError
-from cowvla.evaluation import RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
+from cowvla.evaluation import ExpertChunkPolicy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
 from cowvla.stages.base import StageContext, plain
+from cowvla.stages.fast import TOKENIZER_DIR
+from cowvla.tokenizers.fast import FastTokenizer
 
 
 def inputs(cfg: DictConfig) -> list[str]:
     policy = cfg.eval.policy
     if policy == "checkpoint" and cfg.eval.checkpoint is None:
         return ["finetune"]
-    if policy == "replay":
-        return ["data"]
-    return []
+    needs = []
+    if policy == "replay" or cfg.eval.initial_states == "demos":
+        needs.append("data")
+    if policy == "expert_chunks":
+        needs.append("fast")
+    return needs
 
 
 def checkpoint_key(path: str) -> str:
@@ -46,6 +55,8 @@ def config_slice(cfg: DictConfig) -> dict:
     if cfg.eval.policy == "checkpoint" and cfg.eval.checkpoint is not None:
         out["eval"] = {**out["eval"], "checkpoint": None}  # the artifact's key, not its path, identifies it
         out["checkpoint_key"] = checkpoint_key(cfg.eval.checkpoint)
+    if cfg.eval.policy == "expert_chunks":
+        out["chunk_len"] = cfg.finetune.chunk_len
     return out
 
 
@@ -53,6 +64,9 @@ def make_policy(ctx: StageContext):
     ev = ctx.cfg.eval
     if ev.policy == "scripted":
         return ScriptedPolicy(seed=ctx.cfg.seed)
+    if ev.policy == "expert_chunks":
+        fast = FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR)
+        return ExpertChunkPolicy(fast, ctx.cfg.finetune.chunk_len, seed=ctx.cfg.seed)
     if ev.policy == "random":
         return RandomPolicy(seed=ctx.cfg.seed)
     if ev.policy == "replay":
@@ -67,8 +81,11 @@ def make_policy(ctx: StageContext):
 def build(ctx: StageContext, out: Path) -> dict:
     ev = ctx.cfg.eval
     policy = make_policy(ctx)
+    initial_states = None
+    if ev.initial_states == "demos":
+        initial_states = LeRobotDataset(ctx.input_path("data") / "demos").seeds_by_task()
     result = evaluate(policy, list(ev.suites), ev.episodes_per_task, ctx.cfg.benchmark.image_size, ev.batch_size,
-                      video_dir=out / "videos", n_videos=ev.n_videos)
+                      video_dir=out / "videos", n_videos=ev.n_videos, initial_states=initial_states)
     summary = result.summary()
     if hasattr(policy, "decode_stats"):
         summary["decoding"] = policy.decode_stats

@@ -47,6 +47,15 @@ def test_round_trip_is_exact(written):
     assert dataset.tasks == ["put block 0 in the bowl", "put block 1 in the bowl"]
 
 
+def test_seeds_by_task_lists_each_task_initial_states_in_order(written):
+    root, _ = written
+    assert LeRobotDataset(root).seeds_by_task() == {0: [1000, 1002], 1: [1001]}
+    episodes_path = root / "meta/episodes/chunk-000/file-000.parquet"
+    pq.write_table(pq.read_table(episodes_path).drop_columns(["seed"]), episodes_path)
+    with pytest.raises(DatasetError, match="meta/episodes: no 'seed' column"):
+        LeRobotDataset(root).seeds_by_task()
+
+
 def test_frames_reads_any_subset_in_order(written):
     root, episodes = written
     dataset = LeRobotDataset(root)

@@ -94,6 +94,20 @@ def test_replay_from_the_demo_state_reproduces_the_demo():
         np.testing.assert_array_equal(np.stack(frames)[: demo.length, b], demo.frames)
 
 
+def test_given_initial_states_replace_the_evaluation_seeds():
+    tasks = get_tasks("goal")
+    demos = collect_episodes(tasks, 2, seed=9, image_size=32, progress=False, noise=0.0)
+    seeds = {t.global_index: [d.seed for d in demos if d.task_index == t.global_index] for t in tasks}
+    # Replaying each demo from its own initial state reproduces it, so every episode succeeds
+    # (from the evaluation seeds the same replays stay low, as tested above).
+    replay = evaluate(ReplayPolicy(demos), suites="goal", episodes_per_task=2, image_size=32, progress=False,
+                      initial_states=seeds)
+    assert replay.average()["success"] == 1.0
+    assert [r.seed for r in replay.records] == [s for t in tasks for s in seeds[t.global_index]]
+    with pytest.raises(ValueError, match="has 2 given initial states; expected at least 3"):
+        evaluate(ReplayPolicy(demos), suites="goal", episodes_per_task=3, progress=False, initial_states=seeds)
+
+
 def test_bad_evaluation_requests_raise():
     with pytest.raises(ValueError, match="kitchen"):
         evaluate(RandomPolicy(0), suites=("kitchen",), progress=False)
