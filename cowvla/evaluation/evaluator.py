@@ -100,7 +100,7 @@ def evaluate(
     progress: bool = True,
     initial_states: Mapping[int, Sequence[int]] | None = None,
 ) -> EvalResult:
-    """Run ``policy`` on the fixed evaluation states of every task of ``suites``.
+    """Run ``policy`` on the fixed evaluation states (or the given ones) of every task of ``suites``.
 
     Parameters:
         policy: a `Policy`; a `PrivilegedPolicy` is also bound to each batch's environment.
