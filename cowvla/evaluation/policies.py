@@ -38,7 +38,22 @@ class PrivilegedPolicy(Policy, Protocol):
         """Receive the environment (reset already) whose true state the policy may read."""
 
 
-class ScriptedPolicy:
+class _ReadsEnvironment:
+    """What the privileged policies share: the environment `bind` hands them, and a `reset`
+    that refuses tasks other than the ones that environment runs."""
+
+    _env: TabletopVecEnv | None = None
+
+    def bind(self, env: TabletopVecEnv) -> None:
+        self._env = env
+
+    def reset(self, tasks: Sequence[TaskSpec]) -> None:
+        if self._env is None or tuple(tasks) != self._env.tasks:
+            raise RuntimeError(f"{type(self).__name__} must be bound to the environment running these tasks; "
+                               "call bind(env) first")
+
+
+class ScriptedPolicy(_ReadsEnvironment):
     """The scripted expert as a policy (privileged: it reads the environment's state).
 
     Parameters:
@@ -48,20 +63,12 @@ class ScriptedPolicy:
 
     def __init__(self, seed: int = 0, noise: float = 0.1, perturb_prob: float = 0.0, perturb_scale: float = 0.5):
         self._expert = ScriptedExpert(seed, noise=noise, perturb_prob=perturb_prob, perturb_scale=perturb_scale)
-        self._env: TabletopVecEnv | None = None
-
-    def bind(self, env: TabletopVecEnv) -> None:
-        self._env = env
-
-    def reset(self, tasks: Sequence[TaskSpec]) -> None:
-        if self._env is None or tuple(tasks) != self._env.tasks:
-            raise RuntimeError("ScriptedPolicy must be bound to the environment running these tasks; call bind(env) first")
 
     def act(self, obs: Observation) -> np.ndarray:
         return self._expert.act(self._env)[1]
 
 
-class ExpertChunkPolicy:
+class ExpertChunkPolicy(_ReadsEnvironment):
     """The noise-free expert seen through a learned policy's action interface (privileged).
 
     Every ``chunk_len`` steps it plans the next chunk by running the expert on a copy of the
@@ -84,14 +91,9 @@ class ExpertChunkPolicy:
             raise ValueError(f"the FAST tokenizer encodes chunks of {fast.chunk_length} steps; chunk_len is {chunk_len}")
         self._fast, self._chunk_len = fast, chunk_len
         self._expert = ScriptedExpert(seed, noise=0.0)
-        self._env: TabletopVecEnv | None = None
-
-    def bind(self, env: TabletopVecEnv) -> None:
-        self._env = env
 
     def reset(self, tasks: Sequence[TaskSpec]) -> None:
-        if self._env is None or tuple(tasks) != self._env.tasks:
-            raise RuntimeError("ExpertChunkPolicy must be bound to the environment running these tasks; call bind(env) first")
+        super().reset(tasks)
         self._t = 0
 
     def act(self, obs: Observation) -> np.ndarray:
