@@ -55,8 +55,6 @@ def config_slice(cfg: DictConfig) -> dict:
     if cfg.eval.policy == "checkpoint" and cfg.eval.checkpoint is not None:
         out["eval"] = {**out["eval"], "checkpoint": None}  # the artifact's key, not its path, identifies it
         out["checkpoint_key"] = checkpoint_key(cfg.eval.checkpoint)
-    if cfg.eval.policy == "expert_chunks":
-        out["chunk_len"] = cfg.finetune.chunk_len
     return out
 
 
