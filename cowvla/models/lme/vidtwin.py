@@ -23,6 +23,13 @@ repository, folder ``vidtwin``) layer for layer, with two deliberate differences
 
 The VAE posterior sits on the three parts, as in VidTwin (a diagonal Gaussian for z_s, z_m^h
 and z_m^w, KL summed over the three); z itself is deterministic.
+
+The weights of the branches' convs and linears (outside the Q-Former) start from He (fan-in,
+ReLU) init rather than PyTorch's default (uniform, a = √5), which shrinks activations by about
+√6 per ReLU layer; the motion branch reaches the decoder through a spatial mean and four such
+layers. With the default, the decoder learned to ignore z_m on the built-in benchmark: swapping
+it moved the decoded clip by 0.03 pixel levels after 400 cpu steps, against 4.3 with He init
+(same seed and data). Neither the paper nor VidTwin's release says how the branches start.
 """
 
 from __future__ import annotations
@@ -36,6 +43,14 @@ from cowvla.models.lme.blocks import FrameConv, VideoDecoder, VideoEncoder
 from cowvla.models.lme.config import LMEConfig
 from cowvla.models.lme.distributions import DiagonalGaussian
 from cowvla.models.lme.qformer import QFormer
+
+
+def he_init(module: nn.Module) -> None:
+    """He (fan-in, ReLU) weights for every conv and linear layer in ``module``; biases keep
+    PyTorch's default."""
+    for layer in module.modules():
+        if isinstance(layer, (nn.Conv2d, nn.Linear)):
+            nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
 
 
 @dataclass
@@ -108,6 +123,9 @@ class StructureBranch(nn.Module):
         self.conv_out = nn.Conv2d(c, q, 3, padding=1)
         self.to_channels = nn.Sequential(nn.Linear(q, d_z), nn.ReLU())
         self.to_frames = nn.Sequential(nn.Linear(config.num_queries, config.num_frames), nn.ReLU())
+        for part in (self.conv_in, self.down, self.to_moments, self.from_latent, self.up, self.conv_out,
+                     self.to_channels, self.to_frames):  # the Q-Former keeps its own (post-LayerNorm) init
+            he_init(part)
 
     def encode(self, z: torch.Tensor) -> DiagonalGaussian:
         B, C, T, h, w = z.shape
@@ -144,6 +162,7 @@ class MotionBranch(nn.Module):
         self.head = nn.Conv2d(d_z, 2 * d_m, 3, padding=1)
         self.embed = nn.Sequential(nn.Linear(d_m, d_z), nn.ReLU(), nn.Linear(d_z, d_z), nn.ReLU())
         self.up = nn.Sequential(nn.Linear(config.motion_size, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+        he_init(self)
 
     def encode(self, z: torch.Tensor) -> tuple[DiagonalGaussian, DiagonalGaussian]:
         z_prime = self.down(z)  # z′: (B, d_z, f, h_m, w_m)
