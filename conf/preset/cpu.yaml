@@ -31,18 +31,18 @@ model:
     temporal_kernel: 3
     norm_groups: 8
     latent_channels: 128
-    num_queries: 16
+    num_queries: 1
     qformer_dim: 64
     qformer_layers: 2
     qformer_heads: 4
     qformer_ffn_dim: 256
     qformer_cross_every: 1
     structure_channels: 64
-    structure_down_blocks: 1
+    structure_down_blocks: 0
     structure_latent_channels: 4
     motion_down_blocks: 1
     motion_latent_channels: 8
-    sample_posterior: true
+    sample_posterior: false
     logvar_min: -30.0
     logvar_max: 20.0
   wan:

@@ -71,18 +71,18 @@ class LMEConfig:
     temporal_kernel: int = 3
     norm_groups: int = 8
     latent_channels: int = 128
-    num_queries: int = 16
+    num_queries: int = 1
     qformer_dim: int = 64
     qformer_layers: int = 2
     qformer_heads: int = 4
     qformer_ffn_dim: int = 256
     qformer_cross_every: int = 1
     structure_channels: int = 64
-    structure_down_blocks: int = 1
+    structure_down_blocks: int = 0
     structure_latent_channels: int = 4
     motion_down_blocks: int = 1
     motion_latent_channels: int = 8
-    sample_posterior: bool = True
+    sample_posterior: bool = False
     logvar_min: float = -30.0
     logvar_max: float = 20.0
 
@@ -265,15 +265,22 @@ _LME_PRESETS: dict[str, dict[str, Any]] = {
         norm_groups=32, latent_channels=768, num_queries=16, qformer_dim=64, qformer_layers=6,
         qformer_heads=8, qformer_ffn_dim=768, qformer_cross_every=2, structure_channels=128,
         structure_down_blocks=1, structure_latent_channels=4, motion_down_blocks=1, motion_latent_channels=8,
+        sample_posterior=True,
     ),
-    # 64 / (4 · 2) = 8 → z_s 4×16×4×4, z_m^h/w 8×16×4, D_m = 1024.
+    # 64 / (4 · 2) = 8 → z_s 4×1×8×8, z_m^h/w 8×16×4, D_m = 1024. Two departures from the paper,
+    # both measured on the built-in benchmark (issue 5's note), without which a few CPU minutes
+    # of training give a motion latent whose swap moves nothing in the arm region:
+    # - one query (paper 16): with 4 or 16 the structure latent carries the arm's motion itself;
+    # - posterior means decoded (VidTwin samples): at KL weight 1e-6 the log-variance stays
+    #   near 0, so a sample is unit noise over motion means that differ by ~0.1 between clips.
     "cpu": dict(),
-    # 32 / (4 · 2) = 4 → z_s 2×2×2×2, z_m^h/w 2×4×2, D_m = 32.
+    # 32 / (4 · 2) = 4 → z_s 2×2×2×2, z_m^h/w 2×4×2, D_m = 32. Keeps two queries and posterior
+    # sampling so the smoke chain runs the paper's code paths.
     "smoke": dict(
         image_size=32, num_frames=4, patch_size=4, channels=(16, 32), num_res_blocks=1, norm_groups=4,
         latent_channels=32, num_queries=2, qformer_dim=16, qformer_layers=1, qformer_heads=2, qformer_ffn_dim=32,
         structure_channels=16, structure_down_blocks=1, structure_latent_channels=2, motion_down_blocks=1,
-        motion_latent_channels=2,
+        motion_latent_channels=2, sample_posterior=True,
     ),
 }
 
