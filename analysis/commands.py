@@ -25,7 +25,7 @@ from omegaconf import DictConfig
 from analysis.clips import (ENCODE_BATCH, clip_steps, demo_windows, encode, evenly, from_clips, motion_features,
                             replay_arm_masks, spread_windows, to_clips)
 from analysis.cross_recon import (analyze_cross_recon, mask_fraction, plot_cross_recon, shuffled_mask_baseline,
-                                  trajectory_error)
+                                  sign_test, trajectory_error)
 from analysis.efficiency import plot_efficiency
 from analysis.future_frames import plot_future_frames
 from analysis.motion_clusters import cluster_motion, plot_cluster_examples, plot_motion_clusters
@@ -226,6 +226,11 @@ def run_cross_recon(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
     table.to_csv(per_demo, index=False)
     metrics = {k: float(table[k].mean()) for k in table.columns if k not in ("episode", "start")}
     metrics["n_demos"] = len(table)
+    try:
+        test = sign_test(table["mask_fraction"], table["shuffled_mean"])
+        metrics.update(beats_shuffled=test.wins / test.n, sign_test_p=test.p_value)
+    except ValueError:  # no demo changed at all: nothing to test
+        metrics.update(beats_shuffled=np.nan, sign_test_p=np.nan)
     summary = _write_json(out / "cross_recon.json", {"mean": metrics, "shown_episode": int(table["episode"][shown]),
                                                      "baseline": "structure_recon", "lme": str(inputs.lme.path)})
     return Written([figure.png, figure.csv, per_demo, summary], metrics)

@@ -7,7 +7,7 @@ per-frame absolute difference |Cross-Recon − Structure| and the end-effector t
 from the changed regions. Beyond the paper, the claim "the highlighted areas follow the robot arm"
 becomes numbers: `trajectory_error` against a known end-effector path, and `mask_fraction` (share
 of all change inside an arm mask) against `shuffled_mask_baseline` (the same mask at random
-positions).
+positions), with `sign_test` saying whether the demos beat their baselines more often than chance.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pandas as pd
+from scipy.stats import binomtest
 
 from analysis._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
 
@@ -109,6 +110,33 @@ def shuffled_mask_baseline(diff_map: np.ndarray, mask: np.ndarray, rng: np.rando
     height, width = mask.shape[-2:]
     shifts = zip(rng.integers(0, height, n), rng.integers(0, width, n))
     return np.array([mask_fraction(diff_map, np.roll(mask, (dy, dx), axis=(-2, -1))) for dy, dx in shifts])
+
+
+@dataclass(frozen=True)
+class SignTest:
+    """How many of ``n`` demos have an arm fraction above their own shuffled-mask mean, and the
+    one-sided binomial p-value of that many or more if each were a coin flip."""
+
+    wins: int
+    n: int
+    p_value: float
+
+
+def sign_test(fractions: np.ndarray, baselines: np.ndarray) -> SignTest:
+    """Paired one-sided sign test of ``fractions > baselines``; pairs with a NaN are left out.
+
+    Each demo is compared with its own baseline because demos differ in arm area and in how
+    evenly the decoder spreads change, so a pooled mean hides whether most demos beat chance.
+    """
+    fractions, baselines = np.asarray(fractions, float), np.asarray(baselines, float)
+    if fractions.shape != baselines.shape:
+        raise ValueError(f"{fractions.shape} fractions against {baselines.shape} baselines")
+    defined = ~(np.isnan(fractions) | np.isnan(baselines))
+    n = int(defined.sum())
+    if n == 0:
+        raise ValueError("no demo has both an arm fraction and a baseline")
+    wins = int((fractions[defined] > baselines[defined]).sum())
+    return SignTest(wins, n, float(binomtest(wins, n, 0.5, alternative="greater").pvalue))
 
 
 def heatmap_overlay(frame: np.ndarray, diff_map: np.ndarray, vmax: float, alpha: float = 0.5) -> np.ndarray:

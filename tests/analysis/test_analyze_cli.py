@@ -172,7 +172,10 @@ def test_cross_recon_and_sm_recon_on_a_tiny_store(lme_store):
     demos = pd.read_csv(out / "cross_recon_demos.csv")
     assert len(demos) == 3 and demos["mask_area"].between(0, 1).all()
     assert demos["mask_fraction"].between(0, 1).all() and demos["shuffled_mean"].between(0, 1).all()
-    assert json.loads((out / "cross_recon.json").read_text())["mean"]["n_demos"] == 3
+    summary = json.loads((out / "cross_recon.json").read_text())["mean"]
+    assert summary["n_demos"] == 3
+    wins = (demos["mask_fraction"] > demos["shuffled_mean"]).sum()
+    assert summary["beats_shuffled"] == pytest.approx(wins / 3) and 0.125 <= summary["sign_test_p"] <= 1
     names = _analyze(lme_store, "sm-recon", "analysis.n_demos=3")
     assert names == ["sm_recon.csv", "sm_recon.png"]
     assert _nonempty_png(lme_store / "analysis" / "sm-recon" / "sm_recon.png")

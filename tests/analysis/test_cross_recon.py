@@ -10,6 +10,7 @@ from analysis.cross_recon import (
     plot_cross_recon,
     sample_indices,
     shuffled_mask_baseline,
+    sign_test,
     trajectory_error,
 )
 
@@ -111,6 +112,19 @@ def test_mask_fraction_of_uniform_change_is_mask_area():
     assert mask_fraction(np.ones((10, 10)), mask) == pytest.approx(0.3)
     baseline = shuffled_mask_baseline(np.ones((10, 10)), mask, np.random.default_rng(0), n=20)
     np.testing.assert_allclose(baseline, 0.3)  # a shift keeps the mask's area
+
+
+def test_sign_test_counts_demos_above_their_own_baseline_and_skips_undefined_ones():
+    fractions = np.array([0.30, 0.25, 0.20, np.nan, 0.10])
+    baselines = np.array([0.20, 0.20, 0.20, 0.20, 0.15])  # a tie is not a win
+    test = sign_test(fractions, baselines)
+    assert (test.wins, test.n) == (2, 4)
+    assert test.p_value == pytest.approx(11 / 16)  # P(X >= 2), X ~ Binomial(4, 1/2)
+    assert sign_test(np.full(10, 0.3), np.full(10, 0.2)).p_value == pytest.approx(0.5**10)
+    with pytest.raises(ValueError, match="no demo"):
+        sign_test(np.array([np.nan]), np.array([0.2]))
+    with pytest.raises(ValueError, match="baselines"):
+        sign_test(np.zeros(3), np.zeros(2))
 
 
 def test_heatmap_overlay_is_red_where_change_is_large_and_blue_where_none():
