@@ -5,9 +5,10 @@ for the motion) must change pixels inside the arm's region more than an arm-shap
 random place collects: demo by demo, more often than a coin flip would.
 
 Slow tier: the cpu preset's data and extractor, the same artifacts the main job builds (the
-extractor takes about 10 minutes on 2 cores), then ``cowvla analyze cross-recon`` on 16 demos.
-With 600 steps instead of 1,000, 10 of 16 demos beat their baseline (p = 0.23): the effect needs
-the whole budget.
+extractor takes about 10 minutes on 2 cores), then ``cowvla analyze cross-recon`` on 32 demos.
+Two trainings of that extractor gave 27 and 29 of 32 demos above their baseline (p <= 1e-4);
+on 16 demos the same two gave 14 and 13 (p = 0.002, 0.011), too close to the threshold for a
+test that must not flake. With 600 steps instead of 1,000, 10 of 16 (p = 0.23).
 """
 
 from __future__ import annotations
@@ -29,12 +30,11 @@ def test_cross_recon_changes_the_arm_region_more_than_shifted_masks(tmp_path):
     lme = run_pipeline(compose(overrides), target="lme", log=lambda line: None)["lme"].artifact
     assert lme.manifest["metrics"]["holdout_motion_effect"] > 1.0  # the decoder uses z_m
 
-    result = run_cli("analyze", "cross-recon", *overrides, "analysis.n_demos=16", timeout=600)
+    result = run_cli("analyze", "cross-recon", *overrides, "analysis.n_demos=32", timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     out = tmp_path / "analysis" / "cross-recon"
     summary = json.loads((out / "cross_recon.json").read_text())["mean"]
     demos = pd.read_csv(out / "cross_recon_demos.csv")
-    assert summary["n_demos"] == len(demos) == 16
-    # The main job's extractor: 14 of 16 demos above their baseline (p = 0.002), 0.21 against 0.18.
+    assert summary["n_demos"] == len(demos) == 32
     assert summary["sign_test_p"] < 0.05, demos[["mask_fraction", "shuffled_mean", "shuffled_p95"]]
     assert summary["mask_fraction"] > summary["shuffled_mean"]
