@@ -161,19 +161,18 @@ def test_swap_effects_show_a_collapsed_motion_branch(smoke_clips):
         model.swap_effects(smoke_clips[:1])
 
 
-
 def test_branch_layers_start_from_he_init_and_the_qformer_keeps_its_own():
     # With PyTorch's default init the decoder learned to ignore the motion branch on the built-in
     # benchmark (issue 5); the branches' weights are He-initialised instead.
     torch.manual_seed(0)
     model = LatentMotionExtractor(lme_config("cpu"))
     qformer = set(model.structure.qformer.modules())
+    # Layers with at least 1,000 weights, enough for the sample std to be close (9 of the 12).
     layers = [m for branch in (model.motion, model.structure) for m in branch.modules()
-              if isinstance(m, (nn.Conv2d, nn.Linear)) and m not in qformer]
-    assert len(layers) >= 10
+              if isinstance(m, (nn.Conv2d, nn.Linear)) and m not in qformer and m.weight.numel() >= 1000]
+    assert len(layers) >= 8
     for layer in layers:
         fan_in = layer.weight[0].numel()
-        if layer.weight.numel() >= 1000:  # enough weights for the sample std to be close
-            assert layer.weight.std().item() == pytest.approx((2 / fan_in) ** 0.5, rel=0.15), layer
+        assert layer.weight.std().item() == pytest.approx((2 / fan_in) ** 0.5, rel=0.15), layer
     ffn = model.structure.qformer.layers[0].ffn[0]
     assert ffn.weight.std().item() < 0.8 * (2 / ffn.in_features) ** 0.5  # PyTorch's default, not He
