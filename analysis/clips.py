@@ -95,7 +95,7 @@ def replay_arm_masks(demos: LeRobotDataset, episodes: list[int], benchmark: dict
     """
     tasks = all_tasks()
     recorded = [demos.episode(e) for e in episodes]
-    env = TabletopVecEnv([tasks[ep.task_index] for ep in recorded], demos.image_shape[0])
+    env = TabletopVecEnv([tasks[ep.task_index] for ep in recorded], demos.image_shape[0], benchmark.get("clutter", 1.0))
     expert = ScriptedExpert(split_seed(benchmark["seed"], "demos"), perturb_prob=benchmark["perturb_prob"])
     obs = env.reset([ep.seed for ep in recorded])
     images, masks = [obs.image], [obs.arm_mask]

@@ -470,7 +470,7 @@ def run_policy_probes(cfg: DictConfig, finetune: Artifact, out: Path) -> Written
     policy = VLAPolicy.from_artifact(finetune.path, pick_device(cfg.device))
     # The frames must be the size the policy's tokenizer was trained on, whatever the preset now.
     states = collect_states(policy, list(cfg.eval.suites), cfg.analysis.probe_episodes, policy.visual.config.image_size,
-                            seed=cfg.analysis.seed)
+                            seed=cfg.analysis.seed, clutter=cfg.benchmark.clutter)
     table = fit_probes(states)
     figure = plot_probes(table, out)
     metrics = {f"r2/{r.features}/{r.target}".replace(" ", "_"): r.r2 for r in table.itertuples()}

@@ -63,7 +63,7 @@ def one_hot(codes: np.ndarray, codebook_size: int) -> np.ndarray:
 
 
 def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int, image_size: int,
-                   every: int = 5, max_steps: int = 40, seed: int = 0) -> ProbeStates:
+                   every: int = 5, max_steps: int = 40, seed: int = 0, clutter: float = 1.0) -> ProbeStates:
     """States every ``every`` steps of noise-free expert episodes from the evaluation seeds."""
     features: dict[str, list[np.ndarray]] = {"decision state": [], "VQ one-hot": []}
     targets, episodes = [], []
@@ -71,7 +71,7 @@ def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int,
     for suite in suites:
         tasks = [t for t in get_tasks(suite) for _ in range(episodes_per_task)]
         seeds = [s for t in get_tasks(suite) for s in eval_seeds(suite, t.index, episodes_per_task)]
-        env, expert = TabletopVecEnv(tasks, image_size), ScriptedExpert(seed, noise=0.0)
+        env, expert = TabletopVecEnv(tasks, image_size, clutter), ScriptedExpert(seed, noise=0.0)
         obs = env.reset(seeds)
         text = [policy.text(t.instruction) for t in tasks]
         rows = np.arange(len(tasks))

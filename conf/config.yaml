@@ -12,6 +12,7 @@ defaults:
   - pretrain: default
   - finetune: default
   - eval: default
+  - reference: default
   - tracker: wandb_offline
   - paths: default
   - launcher: serial

@@ -1,6 +1,8 @@
 # @package _global_
 # Default laptop size: the paper's structure and values (f=16, N=2, l_a=10, lambdas) at
 # 64x64 pixels with tiny models, trained for CPU minutes on the built-in benchmark.
+defaults:
+  - override /benchmark: tabletop_cpu
 preset: cpu
 # --- model sizes (generated from the model families' dataclass presets) ---
 model:
@@ -71,3 +73,7 @@ model:
     latent_head_depth: 2
     query_init_std: 0.02
     cell_embedding: true
+    # Not in the paper: a convolutional stem adds a continuous feature of its cell to every
+    # visual token of an observed frame (models/vla/visual_features.py). The paper preset reads ids only.
+    visual_features: conv
+    visual_feature_width: 32

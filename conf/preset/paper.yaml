@@ -85,3 +85,4 @@ model:
     latent_head_depth: 2
     query_init_std: 0.02
     cell_embedding: false
+    visual_features: none

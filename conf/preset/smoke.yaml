@@ -23,6 +23,9 @@ finetune:
   curve_episodes_per_task: 1
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 eval: {episodes_per_task: 1, batch_size: 40, n_videos: 1}
+reference:
+  state_bc: {hidden: 32, depth: 2, text_dim: 16, optim: {steps: 4, batch_size: 16, warmup_steps: 1, ckpt_every: 2, log_every: 1}}
+  pixel_bc: {width: 8, keypoints: 4, groups: 2, hidden: 32, text_dim: 16, optim: {steps: 4, batch_size: 8, warmup_steps: 1, ckpt_every: 2, log_every: 1}}
 # --- model sizes (generated from the model families' dataclass presets) ---
 model:
   vq:
@@ -92,3 +95,5 @@ model:
     latent_head_depth: 2
     query_init_std: 0.02
     cell_embedding: true
+    visual_features: conv
+    visual_feature_width: 8

@@ -1,16 +1,21 @@
 """``cowvla train``: build a variant's whole chain and print its success table.
 
 The table puts the trained policy beside the scripted expert, the expert seen through the
-policy's action interface (`expert_chunks`: its chunks through FAST, open loop) and a random
-policy, evaluated on the same fixed initial states (all cached after their first run).
+policy's action interface (`expert_chunks`: its chunks through FAST, open loop), a random
+policy and the learnability ladder's reference policies (``reference.rows``: `state_bc` from
+the privileged state, `pixel_bc` from pixels), evaluated on the same fixed initial states (all
+cached after their first run). Each learned row's training budget is printed under the table,
+and the whole comparison is written to ``<paths.root>/summaries/<experiment>/<ablation>.json``.
 """
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from cowvla.artifacts import write_json_atomic
 from cowvla.config.compose import compose
 from cowvla.stages.pipeline import run_pipeline
 
@@ -21,32 +26,47 @@ def _suite_rates(summary: dict) -> dict[str, dict]:
     return {**summary["suites"], "average": summary["average"]}
 
 
-def comparison_table(columns: dict[str, dict]) -> str:
-    """Rows = suites + average, one column per policy: 'rate [low, high]' and the episode count."""
+def comparison_table(columns: dict[str, dict], measure: str = "success") -> str:
+    """Rows = suites + average, one column per policy: 'value [low, high]'; then the episode count.
+
+    ``measure``: ``success`` (Wilson interval) or ``progress`` (the mean fraction of the task's
+    predicates that hold at the end, normal interval): progress still ranks policies whose
+    success is at the floor.
+    """
     names = list(columns)
     rows = list(next(iter(columns.values())))
     width = max(len(n) for n in names) + 2
-    head = f"{'':<8}" + "".join(f"{n:>{max(width, 20)}}" for n in names)
+    head = f"{measure:<8}" + "".join(f"{n:>{max(width, 20)}}" for n in names)
     lines = [head, "-" * len(head)]
     for row in rows:
         cells = []
         for n in names:
             r = columns[n].get(row)
+            if r is not None and measure == "progress":
+                r = {"success": r["progress"]["mean"], **r["progress"]} if "progress" in r else None
             cells.append(f"{r['success']:.3f} [{r['ci_low']:.2f},{r['ci_high']:.2f}]" if r else "-")
         lines.append(f"{row:<8}" + "".join(f"{c:>{max(width, 20)}}" for c in cells))
     n = next(iter(columns.values()))["average"]["n"]
-    lines.append(f"(success rate [Wilson 95% interval], {n} episodes per policy)")
+    interval = "Wilson 95% interval" if measure == "success" else "95% interval"
+    lines.append(f"({measure} [{interval}], {n} episodes per policy)")
     return "\n".join(lines)
 
 
-def _baseline(cfg: DictConfig, policy: str) -> dict:
+def _baseline(cfg: DictConfig, policy: str) -> tuple[dict, dict]:
+    """The policy's eval summary, and the training budget of its reference stage (if any)."""
     base = OmegaConf.merge(cfg, {"eval": {"policy": policy, "n_videos": 0}})
-    outcome = run_pipeline(base, target="eval", log=lambda line: None)["eval"]
-    return json.loads((outcome.artifact.path / "summary.json").read_text())
+    outcomes = run_pipeline(base, target="eval", log=lambda line: print(line) if "[ran" in line else None)
+    summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
+    budget = {}
+    if policy in outcomes:
+        metrics = outcomes[policy].artifact.metrics
+        budget = {"steps": metrics.get("steps"), "train_seconds": metrics.get("train_seconds")}
+    return summary, budget
 
 
 def train_command(overrides: list[str]) -> int:
     cfg = compose(overrides)
+    name = cfg.ablation or "trained"
     print(f"cowvla train: ablation={cfg.ablation} preset={cfg.preset} experiment={cfg.experiment}")
     outcomes = run_pipeline(cfg, target="eval")
     total = sum(o.seconds for o in outcomes.values())
@@ -54,8 +74,21 @@ def train_command(overrides: list[str]) -> int:
     reused = [n for n, o in outcomes.items() if o.reused]
     print(f"ran: {', '.join(ran) or '-'}; reused: {', '.join(reused) or '-'}; total {total:.1f}s")
     summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
-    columns = {f"{cfg.ablation or 'trained'} ({cfg.eval.policy})": _suite_rates(summary)}
+    trained = f"{name} ({cfg.eval.policy})"
+    columns = {trained: _suite_rates(summary)}
+    record = {trained: {"summary": summary, "stage_seconds": {n: o.seconds for n, o in outcomes.items()}}}
     if cfg.eval.policy == "checkpoint":
-        columns.update({name: _suite_rates(_baseline(cfg, name)) for name in BASELINES})
+        for policy in BASELINES + tuple(cfg.reference.rows):
+            other, budget = _baseline(cfg, policy)
+            columns[policy] = _suite_rates(other)
+            record[policy] = {"summary": other, **({"budget": budget} if budget else {})}
     print(comparison_table(columns))
+    print(comparison_table(columns, "progress"))
+    for policy, entry in record.items():
+        if "budget" in entry:
+            print(f"  {policy}: {entry['budget']['steps']} steps, {entry['budget']['train_seconds']:.0f}s of training")
+    path = Path(cfg.paths.root) / "summaries" / cfg.experiment / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(path, {"ablation": cfg.ablation, "preset": cfg.preset, "policies": record})
+    print(f"summary: {path}")
     return 0

@@ -115,8 +115,16 @@ def validate(cfg: DictConfig) -> None:
     _choice("pretrain.target", pre.target, ("motion", "structure", "wan", "none"))
     _choice("lme.kind", cfg.lme.kind, ("vidtwin", "wan"))
     _choice("lam.kind", cfg.lam.kind, ("none", "lapa", "villa_x"))
-    _choice("eval.policy", cfg.eval.policy, ("checkpoint", "scripted", "expert_chunks", "random", "replay"))
-    _choice("eval.initial_states", cfg.eval.initial_states, ("eval", "demos"))
+    _choice("eval.policy", cfg.eval.policy,
+            ("checkpoint", "scripted", "expert_chunks", "random", "replay", "state_bc", "pixel_bc"))
+    _choice("eval.initial_states", cfg.eval.initial_states, ("eval", "validation", "demos"))
+    for row in cfg.reference.rows:
+        _check(row in ("state_bc", "pixel_bc"), f"reference.rows: unknown reference policy {row!r}; expected some of state_bc, pixel_bc")
+    _check(0.0 <= bench.clutter <= 1.0, f"benchmark.clutter={bench.clutter}: expected 0 (plain table) .. 1 (full clutter)")
+    for suite, indices in (bench.task_indices or {}).items():
+        _check(suite in SUITE_NAMES, f"benchmark.task_indices: unknown suite {suite!r}; expected some of {list(SUITE_NAMES)}")
+        _check(indices is None or (len(indices) > 0 and all(0 <= i < 10 for i in indices)),
+               f"benchmark.task_indices.{suite}={list(indices)}: expected a non-empty list of task indices 0..9")
     if cfg.eval.initial_states == "demos":
         _check(cfg.eval.episodes_per_task <= bench.demos_per_task,
                f"eval.episodes_per_task={cfg.eval.episodes_per_task} with eval.initial_states=demos: "

@@ -44,6 +44,8 @@ class BenchmarkConf:
     generic_videos: int = 64  # non-robot moving shapes (LME adaptation study)
     generic_frames: int = 32
     perturb_prob: float = 0.3  # DART-style perturbations in demos (recoveries)
+    task_indices: Optional[dict[str, list[int]]] = None  # suite -> tasks used; None / a suite absent: all ten
+    clutter: float = 1.0  # background clutter: 1 the full cluttered table, 0 a plain one
     seed: int = 0
 
 
@@ -138,7 +140,35 @@ class EvalConf:
     n_videos: int = 4
     suites: list[str] = field(default_factory=lambda: list(SUITE_NAMES))
     temperature: float = 0.0
-    initial_states: str = "eval"  # eval (the fixed held-out seeds) | demos (the demos' own, seen in training)
+    initial_states: str = "eval"  # eval (fixed held-out seeds) | validation (for choices) | demos (seen in training)
+
+
+@dataclass
+class StateBCConf:
+    hidden: int = 512
+    depth: int = 3
+    text_dim: int = 64
+    optim: OptimConf = field(default_factory=OptimConf)
+
+
+@dataclass
+class PixelBCConf:
+    width: int = 32
+    keypoints: int = 32
+    groups: int = 8
+    shift: int = 2
+    hidden: int = 512
+    text_dim: int = 64
+    optim: OptimConf = field(default_factory=OptimConf)
+
+
+@dataclass
+class ReferenceConf:
+    """The ladder's reference policies (stages ``state_bc`` and ``pixel_bc``)."""
+
+    rows: list[str] = field(default_factory=lambda: ["state_bc", "pixel_bc"])  # printed by `cowvla train`
+    state_bc: StateBCConf = field(default_factory=StateBCConf)
+    pixel_bc: PixelBCConf = field(default_factory=PixelBCConf)
 
 
 @dataclass
@@ -194,6 +224,7 @@ class CowvlaConf:
     pretrain: PretrainConf = field(default_factory=PretrainConf)
     finetune: FinetuneConf = field(default_factory=FinetuneConf)
     eval: EvalConf = field(default_factory=EvalConf)
+    reference: ReferenceConf = field(default_factory=ReferenceConf)
     tracker: TrackerConf = field(default_factory=TrackerConf)
     paths: PathsConf = field(default_factory=PathsConf)
     stages: StagesConf = field(default_factory=StagesConf)

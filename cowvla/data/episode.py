@@ -24,6 +24,8 @@ class Episode:
         actions: ``(T, A)`` float32 actions in [-1, 1], ``actions[t]`` taken after seeing
             ``frames[t]``; ``None`` for action-free video.
         ee_pos: ``(T, 2)`` float32 end-effector position in pixels (x, y); ``None`` when unknown.
+        env_state: ``(T, D)`` float32 privileged simulator state (LeRobot's
+            ``observation.environment_state``); ``None`` when not recorded.
         success: whether the episode ended in success (``False`` when not applicable).
         seed: the initial-state seed the episode started from.
     """
@@ -35,6 +37,7 @@ class Episode:
     task_name: str
     actions: np.ndarray | None = None
     ee_pos: np.ndarray | None = None
+    env_state: np.ndarray | None = None
     success: bool = False
     seed: int = 0
 
@@ -42,7 +45,7 @@ class Episode:
         if self.frames.ndim != 4 or self.frames.shape[-1] != 3 or self.frames.dtype != np.uint8:
             raise ValueError(f"frames must be (T, H, W, 3) uint8, got {self.frames.shape} {self.frames.dtype}")
         n = len(self.frames)
-        for name in ("actions", "ee_pos"):
+        for name in ("actions", "ee_pos", "env_state"):
             value = getattr(self, name)
             if value is not None and len(value) != n:
                 raise ValueError(f"{name} has {len(value)} rows but the episode has {n} frames")

@@ -10,8 +10,9 @@ On-disk layout (conventions of lerobot 0.4, ``lerobot/datasets/utils.py``)::
 
 Frames are the image feature ``observation.image``: PNG bytes in a ``struct<bytes, path>`` column,
 as LeRobot embeds image features, so they round-trip bit-exactly. ``action`` (absent for
-action-free video: a dataset is all-actions or no-actions) and ``observation.state`` (the
-end-effector position) are fixed-size float32 lists. Data files roll over to the next file
+action-free video: a dataset is all-actions or no-actions), ``observation.state`` (the
+end-effector position) and ``observation.environment_state`` (the simulator's privileged state,
+when recorded) are fixed-size float32 lists. Data files roll over to the next file
 once they pass ``data_file_size_mb``, and to the next chunk every ``chunks_size`` files.
 
 Choices where LeRobot leaves room, or where we add to it:
@@ -62,6 +63,7 @@ DEFAULT_VIDEO_FILE_SIZE_IN_MB = 500
 IMAGE_KEY = "observation.image"
 ACTION_KEY = "action"
 STATE_KEY = "observation.state"
+ENV_STATE_KEY = "observation.environment_state"
 DEFAULT_FEATURES = {
     "timestamp": {"dtype": "float32", "shape": [1], "names": None},
     "frame_index": {"dtype": "int64", "shape": [1], "names": None},
@@ -96,7 +98,7 @@ def write_dataset(
     Parameters:
         root: dataset directory; must not exist yet or be empty.
         episodes: the episodes, stored in order as episode 0, 1, ...; all share one frame size,
-            and either all or none carry actions (and likewise ee_pos).
+            and either all or none carry actions (and likewise ee_pos and env_state).
         fps: frames per second; ``timestamp = frame_index / fps``.
         robot_type: ``robot_type`` of ``meta/info.json``.
         progress: show a progress bar over episodes.
@@ -145,7 +147,8 @@ def _check_episodes(episodes: list[Episode], fps: int) -> None:
     if fps <= 0:
         raise DatasetError(f"fps: expected a positive integer, got {fps}")
     first = episodes[0]
-    widths = {"actions": None if first.actions is None else first.actions.shape[-1], "ee_pos": 2}
+    widths = {"actions": None if first.actions is None else first.actions.shape[-1], "ee_pos": 2,
+              "env_state": None if first.env_state is None else first.env_state.shape[-1]}
     for i, episode in enumerate(episodes):
         if episode.length == 0:
             raise DatasetError(f"episodes[{i}].frames: expected at least one frame")
@@ -177,6 +180,9 @@ def _features(episode: Episode, fps: int) -> dict:
     }
     if episode.ee_pos is not None:
         features[STATE_KEY] = {"dtype": "float32", "shape": [2], "names": ["ee_x", "ee_y"]}
+    if episode.env_state is not None:
+        dim = episode.env_state.shape[1]
+        features[ENV_STATE_KEY] = {"dtype": "float32", "shape": [dim], "names": None}
     if episode.actions is not None:
         dim = episode.actions.shape[1]
         features[ACTION_KEY] = {"dtype": "float32", "shape": [dim], "names": [f"action_{i}" for i in range(dim)]}
@@ -257,7 +263,7 @@ def _episode_table(
         "index": pa.array(from_index + frame_index),
         "task_index": pa.array(np.full(n, task_index, dtype=np.int64)),
     }
-    for key, value in ((ACTION_KEY, episode.actions), (STATE_KEY, episode.ee_pos)):
+    for key, value in ((ACTION_KEY, episode.actions), (STATE_KEY, episode.ee_pos), (ENV_STATE_KEY, episode.env_state)):
         if value is not None:
             flat = pa.array(np.asarray(value, dtype=np.float32).ravel())
             columns[key] = pa.FixedSizeListArray.from_arrays(flat, value.shape[1])
@@ -300,7 +306,7 @@ def _dataset_stats(episodes: list[Episode], fps: int, task_of: dict[str, int], i
         "task_index": np.concatenate([np.full(e.length, task_of[e.instruction]) for e in episodes]),
     }
     stats = {IMAGE_KEY: image_stats.result()}
-    for key, name in ((ACTION_KEY, "actions"), (STATE_KEY, "ee_pos")):
+    for key, name in ((ACTION_KEY, "actions"), (STATE_KEY, "ee_pos"), (ENV_STATE_KEY, "env_state")):
         if getattr(episodes[0], name) is not None:
             stats[key] = numeric_stats(np.concatenate([getattr(e, name).astype(np.float32) for e in episodes]))
     stats.update({key: numeric_stats(values[:, None]) for key, values in columns.items()})
@@ -375,6 +381,7 @@ class LeRobotDataset:
             task_name=str(row.get("task_name", "")),
             actions=self.actions(episode_index).copy() if self.has_actions else None,
             ee_pos=self.state(episode_index).copy() if STATE_KEY in self.features else None,
+            env_state=self.environment_state(episode_index).copy() if ENV_STATE_KEY in self.features else None,
             success=bool(row.get("success", False)),
             seed=int(row.get("seed", 0)),
         )
@@ -415,6 +422,13 @@ class LeRobotDataset:
             raise DatasetError(f"{self.root / INFO_PATH}: features has no '{STATE_KEY}'")
         self._check_episode_index(episode_index)
         return self._column(STATE_KEY)[episode_index]
+
+    def environment_state(self, episode_index: int) -> np.ndarray:
+        """``(T, D)`` float32 ``observation.environment_state`` (privileged state) of an episode (read-only, cached)."""
+        if ENV_STATE_KEY not in self.features:
+            raise DatasetError(f"{self.root / INFO_PATH}: features has no '{ENV_STATE_KEY}'")
+        self._check_episode_index(episode_index)
+        return self._column(ENV_STATE_KEY)[episode_index]
 
     def _check_episode_index(self, episode_index: int) -> None:
         if not 0 <= episode_index < self.num_episodes:

@@ -5,6 +5,13 @@ one `TabletopVecEnv`; an episode ends at success or at its step limit. The resul
 record per episode and aggregates per task, per suite and overall, each with its episode
 count and a Wilson 95 % interval.
 
+Beside success, three measures rank policies whose success is still near the floor:
+``progress`` (the fraction of the task's predicates that hold at the end), ``grasped_target``
+(whether the gripper ever held the object of the task's first place predicate) and
+``final_distance`` (table units from each place predicate's object to its region's centre at
+the end, averaged over the task's place predicates). The last two are NaN for a task with no
+place predicate (pressing the button) and left out of their aggregates.
+
     result = evaluate(RandomPolicy(0), suites=("goal",), episodes_per_task=20)
     print(result.format_table())
 """
@@ -20,8 +27,9 @@ import pandas as pd
 from tqdm import tqdm
 
 from cowvla.envs.tabletop import SUITES, TabletopVecEnv, TaskSpec, eval_seeds, get_tasks
+from cowvla.envs.tabletop.world import GOAL_NONE, GOAL_PLACE, goal_centers
 from cowvla.evaluation.policies import Policy, PrivilegedPolicy
-from cowvla.evaluation.stats import wilson_interval
+from cowvla.evaluation.stats import mean_interval, wilson_interval
 from cowvla.evaluation.video import write_video
 
 
@@ -36,11 +44,28 @@ class EpisodeRecord:
     seed: int
     success: bool
     steps: int
+    progress: float
+    grasped_target: float  # 1.0 / 0.0, NaN without a place predicate
+    final_distance: float  # NaN without a place predicate
 
 
 def _rate(successes: int, n: int) -> dict:
     low, high = wilson_interval(successes, n)
     return {"success": successes / n, "successes": successes, "n": n, "ci_low": low, "ci_high": high}
+
+
+def _measures(frame: pd.DataFrame) -> dict:
+    """Success with its Wilson interval, and the progress measures with theirs."""
+    out = _rate(int(frame.success.sum()), len(frame))
+    mean, low, high, _ = mean_interval(frame.progress)
+    out["progress"] = {"mean": mean, "ci_low": max(0.0, low), "ci_high": min(1.0, high), "n": len(frame)}
+    grasp = frame.grasped_target.dropna()
+    if len(grasp):
+        out["grasp"] = _rate(int(grasp.sum()), len(grasp))
+    mean, low, high, n = mean_interval(frame.final_distance)
+    if n:
+        out["final_distance"] = {"mean": mean, "ci_low": low, "ci_high": high, "n": n}
+    return out
 
 
 class EvalResult:
@@ -63,15 +88,15 @@ class EvalResult:
         frame = self.to_frame()
         out = []
         for (suite, index, name), group in frame.groupby(["suite", "task_index", "task_name"], sort=False):
-            out.append({"suite": suite, "index": int(index), "name": name, **_rate(int(group.success.sum()), len(group))})
+            out.append({"suite": suite, "index": int(index), "name": name, **_measures(group)})
         return out
 
     def per_suite(self) -> dict[str, dict]:
         frame = self.to_frame()
-        return {suite: _rate(int(g.success.sum()), len(g)) for suite, g in frame.groupby("suite", sort=False)}
+        return {suite: _measures(g) for suite, g in frame.groupby("suite", sort=False)}
 
     def average(self) -> dict:
-        return _rate(sum(r.success for r in self.records), len(self.records))
+        return _measures(self.to_frame())
 
     def summary(self) -> dict:
         """JSON-able: ``{"suites": {name: rate}, "average": rate, "tasks": [rate + names]}``."""
@@ -83,9 +108,11 @@ class EvalResult:
         if tasks:
             rows = [(f"{t['suite']}/{t['index']} {t['name']}", t) for t in self.per_task()] + rows
         width = max(len(name) for name, _ in rows)
-        lines = [f"{'':<{width}}  success      n   95% CI", "-" * (width + 31)]
+        lines = [f"{'':<{width}}  success      n   95% CI        progress   grasp", "-" * (width + 53)]
         for name, r in rows:
-            lines.append(f"{name:<{width}}  {r['success']:7.3f}  {r['n']:5d}   [{r['ci_low']:.2f}, {r['ci_high']:.2f}]")
+            grasp = f"{r['grasp']['success']:7.3f}" if "grasp" in r else "      -"
+            lines.append(f"{name:<{width}}  {r['success']:7.3f}  {r['n']:5d}   [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"
+                         f"   {r['progress']['mean']:7.3f} {grasp}")
         return "\n".join(lines)
 
 
@@ -99,6 +126,8 @@ def evaluate(
     n_videos: int = 0,
     progress: bool = True,
     initial_states: Mapping[int, Sequence[int]] | None = None,
+    task_indices: Mapping[str, Sequence[int]] | None = None,
+    clutter: float = 1.0,
 ) -> EvalResult:
     """Run ``policy`` on the fixed evaluation states (or the given ones) of every task of ``suites``.
 
@@ -114,6 +143,8 @@ def evaluate(
         initial_states: task global index -> initial-state seeds to start from instead of the
             evaluation seeds (the first ``episodes_per_task`` of each), e.g. the demos' own
             seeds, to compare a policy on states it was trained from with held-out ones.
+        task_indices: suite -> the indices of its tasks to run (a suite not named runs all).
+        clutter: the environments' background clutter (see `TabletopVecEnv`).
     """
     suites = (suites,) if isinstance(suites, str) else tuple(suites)
     if not suites:
@@ -122,7 +153,7 @@ def evaluate(
         raise ValueError(f"batch_size {batch_size} must be >= 1")
     if n_videos > 0 and video_dir is None:
         raise ValueError(f"n_videos={n_videos} needs a video_dir to write them to")
-    jobs = [(task, seed, i) for suite in suites for task in get_tasks(suite)
+    jobs = [(task, seed, i) for task in suite_tasks(suites, task_indices)
             for i, seed in enumerate(_seeds(task, episodes_per_task, initial_states))]
     filmed = set(sorted(range(len(jobs)), key=lambda j: jobs[j][2])[:n_videos])
     records: list[EpisodeRecord] = []
@@ -130,15 +161,33 @@ def evaluate(
         for start in range(0, len(jobs), batch_size):
             batch = jobs[start : start + batch_size]
             film = [j - start for j in range(start, start + len(batch)) if j in filmed]
-            success, steps, videos = _run_batch(policy, [t for t, _, _ in batch], [s for _, s, _ in batch], image_size, film)
-            for (task, seed, _), ok, n in zip(batch, success, steps):
-                records.append(EpisodeRecord(task.suite, task.index, task.name, task.global_index, seed, bool(ok), int(n)))
+            outcome = _run_batch(policy, [t for t, _, _ in batch], [s for _, s, _ in batch], image_size, film, clutter)
+            success, videos = outcome.success, outcome.videos
+            for b, (task, seed, _) in enumerate(batch):
+                records.append(EpisodeRecord(task.suite, task.index, task.name, task.global_index, seed, bool(success[b]),
+                                             int(outcome.steps[b]), float(outcome.progress[b]),
+                                             float(outcome.grasped_target[b]), float(outcome.final_distance[b])))
             for b, frames in videos.items():
                 task, seed, _ = batch[b]
                 outcome = "success" if success[b] else "fail"
                 write_video(Path(video_dir) / f"{task.suite}_{task.index:02d}_{task.name}_{seed}_{outcome}.mp4", frames)
             bar.update(len(batch))
     return EvalResult(records)
+
+
+def suite_tasks(suites: Sequence[str], task_indices: Mapping[str, Sequence[int]] | None = None) -> list[TaskSpec]:
+    """The tasks of ``suites``, restricted to ``task_indices[suite]`` where a suite is named there."""
+    tasks = []
+    for suite in suites:
+        chosen = get_tasks(suite)
+        if task_indices is not None and task_indices.get(suite) is not None:
+            wanted = list(task_indices[suite])
+            bad = [i for i in wanted if not 0 <= i < len(chosen)]
+            if bad or not wanted:
+                raise ValueError(f"task indices {wanted} for suite {suite!r}; expected a non-empty list within 0..{len(chosen) - 1}")
+            chosen = [chosen[i] for i in wanted]
+        tasks.extend(chosen)
+    return tasks
 
 
 def _seeds(task: TaskSpec, n: int, initial_states: Mapping[int, Sequence[int]] | None) -> list[int]:
@@ -150,21 +199,44 @@ def _seeds(task: TaskSpec, n: int, initial_states: Mapping[int, Sequence[int]] |
     return seeds[:n]
 
 
-def _run_batch(
-    policy: Policy, tasks: list[TaskSpec], seeds: list[int], image_size: int, film: list[int]
-) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
-    """Success ``(B,)``, steps ``(B,)`` and the frames of the filmed episodes."""
-    env = TabletopVecEnv(tasks, image_size)
+@dataclass
+class _BatchOutcome:
+    """Per-episode results of one batch, each ``(B,)``, and the frames of the filmed episodes."""
+
+    success: np.ndarray
+    steps: np.ndarray
+    progress: np.ndarray
+    grasped_target: np.ndarray
+    final_distance: np.ndarray
+    videos: dict[int, np.ndarray]
+
+
+def _run_batch(policy: Policy, tasks: list[TaskSpec], seeds: list[int], image_size: int, film: list[int],
+               clutter: float) -> _BatchOutcome:
+    env = TabletopVecEnv(tasks, image_size, clutter)
     obs = env.reset(seeds)
     if isinstance(policy, PrivilegedPolicy):
         policy.bind(env)
     policy.reset(tasks)
+    rows = np.arange(env.num_envs)
+    place = env.goals.kind == GOAL_PLACE  # (B, G)
+    has_place = place.any(1)
+    target = env.goals.obj[rows, place.argmax(1)]  # object of the first place predicate
+    grasped = np.zeros(env.num_envs, dtype=bool)
     frames = {b: [obs.image[b]] for b in film}
     done = env.done
     while not done.all():
         running = ~done
         obs, success, done = env.step(policy.act(obs))
+        grasped |= running & (env.state.held == target)
         for b in film:
             if running[b]:
                 frames[b].append(obs.image[b])
-    return env.success, obs.step, {b: np.stack(f) for b, f in frames.items()}
+    used = env.goals.kind != GOAL_NONE
+    progress = (env.goal_status() & used).sum(1) / np.maximum(used.sum(1), 1)
+    placed_pos = env.state.obj_pos[rows[:, None], env.goals.obj]  # (B, G, 2)
+    distance = np.linalg.norm(placed_pos - goal_centers(env.state, env.goals), axis=2)
+    with np.errstate(invalid="ignore"):
+        final_distance = np.where(has_place, (distance * place).sum(1) / np.maximum(place.sum(1), 1), np.nan)
+    return _BatchOutcome(env.success, obs.step, progress, np.where(has_place, grasped.astype(float), np.nan),
+                         final_distance, {b: np.stack(f) for b, f in frames.items()})

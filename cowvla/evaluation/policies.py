@@ -38,7 +38,7 @@ class PrivilegedPolicy(Policy, Protocol):
         """Receive the environment (reset already) whose true state the policy may read."""
 
 
-class _ReadsEnvironment:
+class ReadsEnvironment:
     """What the privileged policies share: the environment `bind` hands them, and a `reset`
     that refuses tasks other than the ones that environment runs."""
 
@@ -53,7 +53,7 @@ class _ReadsEnvironment:
                                "call bind(env) first")
 
 
-class ScriptedPolicy(_ReadsEnvironment):
+class ScriptedPolicy(ReadsEnvironment):
     """The scripted expert as a policy (privileged: it reads the environment's state).
 
     Parameters:
@@ -68,7 +68,7 @@ class ScriptedPolicy(_ReadsEnvironment):
         return self._expert.act(self._env)[1]
 
 
-class ExpertChunkPolicy(_ReadsEnvironment):
+class ExpertChunkPolicy(ReadsEnvironment):
     """The noise-free expert seen through a learned policy's action interface (privileged).
 
     Every ``chunk_len`` steps it plans the next chunk by running the expert on a copy of the

@@ -68,6 +68,7 @@ class VLAPolicy:
         self.instructions = [self.text(t.instruction) for t in tasks]
         self.keyframes = [deque(maxlen=self.n_keyframes) for _ in tasks]
         self.executed = [deque(maxlen=self.n_keyframes) for _ in tasks]
+        self.keyframe_images: deque[torch.Tensor] = deque(maxlen=self.n_keyframes)  # (B, 3, H, W) each
         self.queue = np.zeros((len(tasks), 0, self.fast.action_dim), dtype=np.float32)
 
     @torch.no_grad()
@@ -78,6 +79,11 @@ class VLAPolicy:
     @torch.no_grad()
     def _decide(self, obs: Observation) -> None:
         ids = self.keyframe_ids(obs.image)  # (B, t)
+        # All environments of a batch decide together, so their windows hold the same number of keyframes.
+        images = None
+        if self.decoder.visual_stem is not None:
+            self.keyframe_images.append(to_tensor(obs.image).to(self.device))
+            images = torch.stack(list(self.keyframe_images), dim=1)  # (B, k, 3, H, W)
         prompts = []
         for b in range(len(ids)):
             if len(self.keyframes[b]) == self.n_keyframes:  # slide: drop the oldest keyframe and its chunk
@@ -87,7 +93,8 @@ class VLAPolicy:
             prompts.append(build_action_prompt(self.instructions[b], list(self.keyframes[b]), list(self.executed[b]),
                                                self.decoder.layout, use_query=self.use_query).input_ids.tolist())
         out = generate_action_chunks(self.decoder, prompts, self.max_chunk_tokens, self.temperature, self.generator,
-                                     token_lengths=self.token_lengths, n_coefficients=self.fast.num_coefficients)
+                                     token_lengths=self.token_lengths, n_coefficients=self.fast.num_coefficients,
+                                     images=images)
         for b, chunk in enumerate(out.local_ids):
             self.executed[b].append(np.asarray(chunk, dtype=np.int64))
         self.queue = np.clip(self.fast.decode(out.local_ids, strict=False), -1.0, 1.0).astype(np.float32)

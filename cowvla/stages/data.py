@@ -15,7 +15,8 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from cowvla.data.lerobot import write_dataset
-from cowvla.envs.tabletop import collect_episodes, generic_videos, get_tasks, play_tasks
+from cowvla.envs.tabletop import collect_episodes, generic_videos, play_tasks
+from cowvla.evaluation.evaluator import suite_tasks
 from cowvla.stages.base import StageContext, plain
 from cowvla.tokenizers.text import TextTokenizer
 
@@ -34,15 +35,15 @@ def config_slice(cfg: DictConfig) -> dict:
 
 def build(ctx: StageContext, out: Path) -> dict:
     bench = ctx.cfg.benchmark
-    tasks = [t for suite in bench.suites for t in get_tasks(suite)]
+    tasks = suite_tasks(list(bench.suites), plain(bench.task_indices))
     video = collect_episodes(tasks, bench.video_episodes_per_task, seed=split_seed(bench.seed, "video"),
-                             image_size=bench.image_size)
+                             image_size=bench.image_size, clutter=bench.clutter)
     video += collect_episodes(play_tasks(), bench.play_episodes_per_task, seed=split_seed(bench.seed, "play"),
-                              image_size=bench.image_size)
+                              image_size=bench.image_size, clutter=bench.clutter)
     for episode in video:
         episode.actions = None  # action-free video, as in the paper's pre-training data
     demos = collect_episodes(tasks, bench.demos_per_task, seed=split_seed(bench.seed, "demos"),
-                             image_size=bench.image_size, perturb_prob=bench.perturb_prob)
+                             image_size=bench.image_size, perturb_prob=bench.perturb_prob, clutter=bench.clutter)
     generic = generic_videos(bench.generic_videos, bench.generic_frames, bench.image_size, seed=split_seed(bench.seed, "generic"))
     metrics = {}
     for name, episodes in zip(SPLITS, (video, demos, generic)):

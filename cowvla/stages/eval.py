@@ -4,11 +4,15 @@ Policies (``eval.policy``): ``checkpoint`` — the variant's co-fine-tuned decod
 finetune artifact given as ``eval.checkpoint``); ``scripted`` — the expert; ``random``;
 ``replay`` — a recorded demo of the same task from another initial state, open loop;
 ``expert_chunks`` — the noise-free expert's chunks of ``finetune.chunk_len`` steps sent
-through the run's FAST tokenizer and executed open loop (the action interface's ceiling).
+through the run's FAST tokenizer and executed open loop (the action interface's ceiling);
+``state_bc`` / ``pixel_bc`` — the reference policies of the learnability ladder (their stages
+train them first when their artifacts are missing).
 Writes ``summary.json`` (per task, per suite, average; counts and Wilson 95% intervals),
 ``episodes.csv``, ``table.txt`` and a few rollout videos, and logs them to W&B.
 ``eval.initial_states=demos`` starts every episode from a demo's own initial state instead
-(seen in training), so the gap to the held-out states separates fitting from generalising.
+(seen in training), so the gap to the held-out states separates fitting from generalising;
+``eval.initial_states=validation`` uses the validation seeds, disjoint from both, on which any
+choice made by looking at success is made.
 """
 
 from __future__ import annotations
@@ -21,10 +25,16 @@ from omegaconf import DictConfig
 from cowvla.artifacts import MANIFEST
 from cowvla.data.lerobot import LeRobotDataset
 from cowvla.errors import UserError
+from cowvla.envs.tabletop import validation_seeds
 from cowvla.evaluation import ExpertChunkPolicy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
+from cowvla.evaluation.evaluator import suite_tasks
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR
+from cowvla.stages.reference_bc import load_reference_policy
 from cowvla.tokenizers.fast import FastTokenizer
+
+
+REFERENCE_POLICIES = ("state_bc", "pixel_bc")
 
 
 def inputs(cfg: DictConfig) -> list[str]:
@@ -36,7 +46,9 @@ def inputs(cfg: DictConfig) -> list[str]:
         needs.append("data")
     if policy == "expert_chunks":
         needs.append("fast")
-    return needs
+    if policy in REFERENCE_POLICIES:
+        needs += ["data", policy]
+    return list(dict.fromkeys(needs))
 
 
 def checkpoint_key(path: str) -> str:
@@ -51,7 +63,8 @@ def checkpoint_key(path: str) -> str:
 
 
 def config_slice(cfg: DictConfig) -> dict:
-    out = {"eval": plain(cfg.eval), "image_size": cfg.benchmark.image_size, "seed": cfg.seed}
+    out = {"eval": plain(cfg.eval), "image_size": cfg.benchmark.image_size, "seed": cfg.seed,
+           "task_indices": plain(cfg.benchmark.task_indices), "clutter": cfg.benchmark.clutter}
     if cfg.eval.policy == "checkpoint" and cfg.eval.checkpoint is not None:
         out["eval"] = {**out["eval"], "checkpoint": None}  # the artifact's key, not its path, identifies it
         out["checkpoint_key"] = checkpoint_key(cfg.eval.checkpoint)
@@ -65,6 +78,8 @@ def make_policy(ctx: StageContext):
     if ev.policy == "expert_chunks":
         fast = FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR)
         return ExpertChunkPolicy(fast, ctx.cfg.finetune.chunk_len, seed=ctx.cfg.seed)
+    if ev.policy in REFERENCE_POLICIES:
+        return load_reference_policy(ev.policy, ctx.input_path(ev.policy), ctx.input_path("data"), ctx.device)
     if ev.policy == "random":
         return RandomPolicy(seed=ctx.cfg.seed)
     if ev.policy == "replay":
@@ -79,11 +94,16 @@ def make_policy(ctx: StageContext):
 def build(ctx: StageContext, out: Path) -> dict:
     ev = ctx.cfg.eval
     policy = make_policy(ctx)
+    task_indices = plain(ctx.cfg.benchmark.task_indices)
     initial_states = None
     if ev.initial_states == "demos":
         initial_states = LeRobotDataset(ctx.input_path("data") / "demos").seeds_by_task()
+    elif ev.initial_states == "validation":
+        initial_states = {t.global_index: validation_seeds(t.suite, t.index, ev.episodes_per_task)
+                          for t in suite_tasks(list(ev.suites), task_indices)}
     result = evaluate(policy, list(ev.suites), ev.episodes_per_task, ctx.cfg.benchmark.image_size, ev.batch_size,
-                      video_dir=out / "videos", n_videos=ev.n_videos, initial_states=initial_states)
+                      video_dir=out / "videos", n_videos=ev.n_videos, initial_states=initial_states,
+                      task_indices=task_indices, clutter=ctx.cfg.benchmark.clutter)
     summary = result.summary()
     if hasattr(policy, "decode_stats"):
         summary["decoding"] = policy.decode_stats
@@ -97,8 +117,15 @@ def build(ctx: StageContext, out: Path) -> dict:
         for video in sorted((out / "videos").glob("*.mp4")):
             ctx.tracker.log_media(f"rollout/{video.stem}", video)
     metrics = {f"success/{suite}": r["success"] for suite, r in summary["suites"].items()}
-    metrics.update({"success/average": summary["average"]["success"], "episodes": summary["average"]["n"],
-                    "ci_low/average": summary["average"]["ci_low"], "ci_high/average": summary["average"]["ci_high"]})
+    metrics.update({f"progress/{suite}": r["progress"]["mean"] for suite, r in summary["suites"].items()})
+    average = summary["average"]
+    metrics.update({"success/average": average["success"], "episodes": average["n"],
+                    "ci_low/average": average["ci_low"], "ci_high/average": average["ci_high"],
+                    "progress/average": average["progress"]["mean"]})
+    if "grasp" in average:
+        metrics["grasp/average"] = average["grasp"]["success"]
+    if "final_distance" in average:
+        metrics["final_distance/average"] = average["final_distance"]["mean"]
     if "decoding" in summary:
         metrics["decoding/repair_rate"] = summary["decoding"]["repair_rate"]
     return metrics

@@ -26,7 +26,8 @@ from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
 from cowvla.stages.frames import load_split
 from cowvla.stages.latents import latent_cache
 from cowvla.stages.vla_common import (
-    TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
+    ObservedImages, TextIds, VLATraining, batch_maker, build_decoder, layout_for, reads_pixels, save_decoder,
+    training_metrics,
 )
 from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.tokenizers.fast import FastTokenizer
@@ -75,12 +76,14 @@ def build(ctx: StageContext, out: Path) -> dict:
     starts = np.asarray(sampler.windows, dtype=np.int64)  # (M, 2) (episode, t)
     horizon = ft.n_keyframes * ft.chunk_len
 
-    sequences = []
+    sequences, keyframe_rows = [], []
     for episode, t in starts:
         steps = np.minimum(t + np.arange(ft.n_keyframes) * ft.chunk_len, demos.lengths[episode] - 1)
         flat = demos.offsets[episode] + steps
+        keyframe_rows.append(flat)
         sequences.append(build_finetune(text(demos.dataset.instructions[episode]), [tokens[i] for i in flat],
                                         [chunk_ids[i] for i in flat], layout, use_query=ft.use_query))
+    observed = ObservedImages(demos.frames, np.stack(keyframe_rows)) if reads_pixels(cfg) else None
     latents = latent_cache(ctx, "demos", demos, starts, horizon).latents if uses_latent(cfg) else None
     group_weights = {"action": 1.0, "visual_first": ft.lambda2, "visual_future": ft.lambda2}
     model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,
@@ -91,7 +94,7 @@ def build(ctx: StageContext, out: Path) -> dict:
         if unexpected or any(not k.startswith("latent_head") for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
     curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
-    result = train(VLATraining(model), batch_maker(sequences, layout, latents), len(sequences), ft.optim, out,
+    result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), ft.optim, out,
                    ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune", on_checkpoint=curve)
     if curve is not None:
         curve(ft.optim.steps, force=True)
@@ -107,7 +110,8 @@ def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> Learn
                        FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text, ft.n_keyframes, ft.chunk_len,
                        ft.use_query)
     return LearningCurve(policy, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
-                         ft.curve_every, out / CURVE_FILE, ctx.tracker)
+                         ft.curve_every, out / CURVE_FILE, ctx.tracker, plain(cfg.benchmark.task_indices),
+                         cfg.benchmark.clutter)
 
 
 def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:

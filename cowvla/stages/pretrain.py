@@ -19,7 +19,8 @@ from cowvla.stages.base import StageContext, plain
 from cowvla.stages.frames import load_split
 from cowvla.stages.latents import latent_cache
 from cowvla.stages.vla_common import (
-    TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
+    ObservedImages, TextIds, VLATraining, batch_maker, build_decoder, layout_for, reads_pixels, save_decoder,
+    training_metrics,
 )
 from cowvla.stages.vq import load_tokens
 from cowvla.training.loop import train
@@ -104,7 +105,9 @@ def build(ctx: StageContext, out: Path) -> dict:
                      "latent_action": 1.0}
     model = build_decoder(cfg, layout, latents.shape[1] if latents is not None else 0,
                           pre.latent_weight if latents is not None else 0.0, group_weights)
-    result = train(VLATraining(model), batch_maker(sequences, layout, latents), len(sequences), pre.optim, out,
+    # The first image of every layout (v1) is the observation; with visual_features it is read as pixels too.
+    observed = ObservedImages(video.frames, flat[:, None]) if reads_pixels(cfg) else None
+    result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), pre.optim, out,
                    ctx.tracker, seed=cfg.seed, device=ctx.device, desc="pretrain")
     save_decoder(model, out, {"stage": "pretrain", "latent_dim": 0 if latents is None else int(latents.shape[1])})
     return training_metrics(sequences, model, result)

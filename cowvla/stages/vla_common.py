@@ -19,6 +19,7 @@ from cowvla.models.vq.config import VQConfig
 from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.sequences import Sequence, collate
 from cowvla.stages.base import plain
+from cowvla.stages.frames import to_tensor
 from cowvla.tokenizers.text import TextTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
 
@@ -37,9 +38,10 @@ def layout_for(cfg: DictConfig) -> VocabLayout:
 
 def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_weight: float,
                   group_weights: dict[str, float]) -> VLADecoder:
+    vq = VQConfig(**plain(cfg.model.vq))
     config = VLAConfig(**{**plain(cfg.model.vla), "latent_dim": max(1, latent_dim),
                           "latent_weight": latent_weight, "group_weights": group_weights,
-                          "image_tokens": VQConfig(**plain(cfg.model.vq)).tokens_per_image})
+                          "image_tokens": vq.tokens_per_image, "image_size": vq.image_size})
     return VLADecoder(config, layout)
 
 
@@ -95,14 +97,37 @@ def training_metrics(sequences: list[Sequence], model: VLADecoder, result) -> di
     }
 
 
-def batch_maker(sequences: list[Sequence], layout: VocabLayout, latents: np.ndarray | None):
-    """``make_batch(indices)`` for the training loop: collate the chosen sequences (+ targets)."""
+def batch_maker(sequences: list[Sequence], layout: VocabLayout, latents: np.ndarray | None,
+                observed: "ObservedImages | None" = None):
+    """``make_batch(indices)`` for the training loop: collate the chosen sequences (+ targets,
+    + the pixels of their observed images when the decoder reads them)."""
 
     def make_batch(indices):
         chosen = [sequences[i] for i in indices]
         targets = [latents[i] for i in indices] if latents is not None else None
         batch = collate(chosen, layout, targets)
         batch["num_tokens"] = int(batch["attention_mask"].sum())
+        if observed is not None:
+            batch["images"] = observed(indices)
         return batch
 
     return make_batch
+
+
+class ObservedImages:
+    """The pixels of each sequence's observed images, for ``visual_features="conv"``.
+
+    Parameters:
+        frames: ``(N, H, W, 3)`` uint8, a split's frames.
+        rows: ``(M, K)`` frame rows of sequence m's first K images (the ones the decoder sees).
+    """
+
+    def __init__(self, frames: np.ndarray, rows: np.ndarray):
+        self.frames, self.rows = frames, np.asarray(rows, dtype=np.int64)
+
+    def __call__(self, indices) -> torch.Tensor:
+        return to_tensor(self.frames[self.rows[np.asarray(indices)]])  # (B, K, 3, H, W)
+
+
+def reads_pixels(cfg: DictConfig) -> bool:
+    return cfg.model.vla.get("visual_features", "none") != "none"

@@ -32,6 +32,7 @@ def collect_episodes(
     progress: bool = True,
     batch_size: int = 32,
     noise: float = 0.1,
+    clutter: float = 1.0,
 ) -> list[Episode]:
     """Successful expert rollouts, ``episodes_per_task`` per task, ordered by task then episode.
 
@@ -44,6 +45,7 @@ def collect_episodes(
         noise: std of the small noise on every executed step (see `ScriptedExpert`).
         progress: show a tqdm bar.
         batch_size: environments stepped together.
+        clutter: background clutter of the rendered frames (see `TabletopVecEnv`).
     """
     if episodes_per_task < 1 or batch_size < 1:
         raise ValueError(f"episodes_per_task {episodes_per_task} and batch_size {batch_size} must be >= 1")
@@ -58,7 +60,7 @@ def collect_episodes(
             batch, pending = pending[:batch_size], pending[batch_size:]
             budget -= len(batch)
             seeds = rng.integers(0, EVAL_SEED_BASE, size=len(batch)).tolist()
-            episodes = _rollout([slots[j][0] for j in batch], seeds, expert, image_size)
+            episodes = _rollout([slots[j][0] for j in batch], seeds, expert, image_size, clutter)
             for j, episode in zip(batch, episodes):
                 if episode.success:
                     out[j] = episode
@@ -70,17 +72,19 @@ def collect_episodes(
     return out
 
 
-def _rollout(tasks: list[TaskSpec], seeds: list[int], expert: ScriptedExpert, image_size: int) -> list[Episode]:
-    env = TabletopVecEnv(tasks, image_size)
+def _rollout(tasks: list[TaskSpec], seeds: list[int], expert: ScriptedExpert, image_size: int,
+             clutter: float) -> list[Episode]:
+    env = TabletopVecEnv(tasks, image_size, clutter)
     obs = env.reset(seeds)
-    images, ee, labels = [obs.image], [obs.ee_pos], []
+    images, ee, states, labels = [obs.image], [obs.ee_pos], [env.privileged_state()], []
     while not env.done.all():
         label, executed = expert.act(env)
         obs, _, _ = env.step(executed)
         images.append(obs.image)
         ee.append(obs.ee_pos)
+        states.append(env.privileged_state())
         labels.append(label)
-    images, ee, labels = np.stack(images, 1), np.stack(ee, 1), np.stack(labels, 1)  # (B, T_max, ...)
+    images, ee, states, labels = (np.stack(x, 1) for x in (images, ee, states, labels))  # (B, T_max, ...)
     episodes = []
     for b, (task, s) in enumerate(zip(tasks, seeds)):
         n = int(obs.step[b]) + 1
@@ -89,7 +93,8 @@ def _rollout(tasks: list[TaskSpec], seeds: list[int], expert: ScriptedExpert, im
         episodes.append(
             Episode(
                 frames=images[b, :n].copy(), instruction=task.instruction, task_index=task.global_index, suite=task.suite,
-                task_name=task.name, actions=actions.astype(np.float32), ee_pos=ee[b, :n].copy(), success=bool(env.success[b]), seed=s,
+                task_name=task.name, actions=actions.astype(np.float32), ee_pos=ee[b, :n].copy(), env_state=states[b, :n].copy(),
+                success=bool(env.success[b]), seed=s,
             )
         )
     return episodes

@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from cowvla.envs.tabletop.layout import sample_initial_state
+from cowvla.envs.tabletop.state import privileged_state
 from cowvla.envs.tabletop.render import FrameRenderer, check_image_size, static_layer, to_pixels
 from cowvla.envs.tabletop.tasks import TaskSpec, layout_of
 from cowvla.envs.tabletop.world import ACTION_DIM, Goals, WorldState, apply_actions, goal_status
@@ -47,14 +48,18 @@ class TabletopVecEnv:
     Parameters:
         tasks: one registered `TaskSpec` per environment (repeats allowed).
         image_size: square render size in pixels, 32..224 (64 by default).
+        clutter: how much background clutter is drawn, 0 (a plain table) .. 1 (the full clutter).
     """
 
-    def __init__(self, tasks: Sequence[TaskSpec], image_size: int = 64):
+    def __init__(self, tasks: Sequence[TaskSpec], image_size: int = 64, clutter: float = 1.0):
+        if not 0.0 <= clutter <= 1.0:
+            raise ValueError(f"clutter {clutter} out of range; expected 0..1")
         if len(tasks) == 0:
             raise ValueError("tasks is empty; expected at least one TaskSpec")
         self._layouts = [layout_of(t) for t in tasks]
         self.tasks = tuple(tasks)
         self.image_size = check_image_size(image_size)
+        self.clutter = float(clutter)
         self.num_envs = len(tasks)
         self.max_steps = np.array([t.max_steps for t in tasks])
         self._renderer = FrameRenderer(self.image_size)
@@ -75,7 +80,7 @@ class TabletopVecEnv:
         self.goals = Goals.concat([p[1] for p in parts])
         self.seeds = np.array(seeds, dtype=np.int64)
         self.reset_id = next(_RESET_IDS)
-        self._static = np.stack([static_layer(lay.scene, self.state, b, self.image_size) for b, lay in enumerate(self._layouts)])
+        self._static = np.stack([static_layer(lay.scene, self.state, b, self.image_size, self.clutter) for b, lay in enumerate(self._layouts)])
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._success = np.zeros(self.num_envs, dtype=bool)
         self._done = np.zeros(self.num_envs, dtype=bool)
@@ -107,6 +112,10 @@ class TabletopVecEnv:
     def goal_status(self) -> np.ndarray:
         """``(B, MAX_SUBGOALS)`` bool: which of each task's predicates hold now (unused slots are true)."""
         return goal_status(self.state, self.goals)
+
+    def privileged_state(self) -> np.ndarray:
+        """``(B, STATE_DIM)`` float32: the true state as `cowvla.envs.tabletop.state` flattens it."""
+        return privileged_state(self.state, self.goals)
 
     @property
     def done(self) -> np.ndarray:

@@ -68,12 +68,14 @@ def _radius(length: float, size: int) -> int:
     return max(_ONE, int(round(length * size * _ONE)))
 
 
-@lru_cache(maxsize=32)
-def background(scene: str, size: int) -> np.ndarray:
+@lru_cache(maxsize=64)
+def background(scene: str, size: int, clutter: float = 1.0) -> np.ndarray:
     """The static, cluttered, textured table of a scene (read-only ``(size, size, 3)`` uint8).
 
     Drawn once at the largest size and resized, so every resolution shows the same scene.
-    Only desaturated colours are used, so no clutter can pass for an object.
+    Only desaturated colours are used, so no clutter can pass for an object. ``clutter``
+    scales how many clutter shapes are drawn (1: 30-44, 0: a plain grained table); a lower
+    clutter keeps the same first shapes, so it is the same scene with less on it.
     """
     rng = np.random.default_rng(zlib.crc32(scene.encode()))
     n = MAX_SIZE
@@ -85,7 +87,8 @@ def background(scene: str, size: int) -> np.ndarray:
     grain = np.sin(along * freq + 3.0 * np.sin(across * 0.04 + rng.uniform(0, 6)))
     img = tone[None, None] + 9.0 * grain[..., None] + rng.normal(0, 5, (n, n, 1))
     img = np.clip(img, 0, 255).astype(np.uint8)
-    for _ in range(rng.integers(30, 45)):
+    shapes = int(rng.integers(30, 45))
+    for _ in range(int(round(clutter * shapes))):
         overlay = img.copy()
         grey = rng.uniform(60, 190)  # never as light as the plate
         colour = tuple(float(c) for c in np.clip(grey + rng.normal(0, 10, 3), 0, 255))
@@ -110,9 +113,9 @@ def background(scene: str, size: int) -> np.ndarray:
     return out
 
 
-def static_layer(scene: str, state: WorldState, b: int, size: int) -> np.ndarray:
+def static_layer(scene: str, state: WorldState, b: int, size: int, clutter: float = 1.0) -> np.ndarray:
     """Background plus the receptacles and button base of environment ``b``: ``(size, size, 3)``."""
-    img = background(scene, size).copy()
+    img = background(scene, size, clutter).copy()
     for kind, pos in zip(state.rec_kind[b], state.rec_pos[b]):
         if kind < 0:
             continue

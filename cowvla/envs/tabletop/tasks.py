@@ -21,8 +21,10 @@ PLAY_SUITE = "play"
 # Steps one sub-goal gets: the expert needs ~15-35 (two legs of a few pixels a step).
 STEPS_PER_SUBGOAL = 60
 # Evaluation seeds live at and above this value; training and video seeds stay below it, so a
-# demo never starts from an evaluation initial state.
+# demo never starts from an evaluation initial state. Validation seeds (for choices made by
+# looking at success) live in their own range above the evaluation seeds.
 EVAL_SEED_BASE = 1_000_000_000
+VALIDATION_SEED_BASE = 2_000_000_000
 MAX_EVAL_EPISODES = 1000
 
 # Spatial selectors: which of several identical objects is meant.
@@ -257,9 +259,22 @@ def layout_of(task: TaskSpec) -> Layout:
 
 def eval_seeds(suite: str, task_index: int, n: int = 20) -> list[int]:
     """The fixed evaluation initial states of a task: ``n`` seeds, the same on every call."""
+    return _seed_range(EVAL_SEED_BASE, suite, task_index, n)
+
+
+def validation_seeds(suite: str, task_index: int, n: int = 20) -> list[int]:
+    """Initial states for validation: disjoint from the evaluation and the training seeds.
+
+    Anything chosen by looking at closed-loop success (benchmark settings, learning rates,
+    checkpoints) is chosen on these, so the fixed evaluation states stay a held-out test.
+    """
+    return _seed_range(VALIDATION_SEED_BASE, suite, task_index, n)
+
+
+def _seed_range(base: int, suite: str, task_index: int, n: int) -> list[int]:
     if suite not in SUITES:
         raise ValueError(f"unknown suite {suite!r} for evaluation; expected one of {', '.join(SUITES)}")
     if not 1 <= n <= MAX_EVAL_EPISODES:
         raise ValueError(f"number of evaluation episodes {n} out of range; expected 1..{MAX_EVAL_EPISODES}")
     task = get_task(suite, task_index)
-    return [EVAL_SEED_BASE + MAX_EVAL_EPISODES * task.global_index + i for i in range(n)]
+    return [base + MAX_EVAL_EPISODES * task.global_index + i for i in range(n)]

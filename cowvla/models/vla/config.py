@@ -28,6 +28,7 @@ from cowvla.tokenizers.vocab import VocabLayout
 LOSS_GROUPS = ("none", "visual_first", "visual_future", "action", "latent_action")
 ARCHS = ("llama", "qwen2")
 DTYPES = ("float32", "bfloat16", "float16", "auto")
+VISUAL_FEATURES = ("none", "conv")
 
 
 def loss_group_id(name: str) -> int:
@@ -120,6 +121,11 @@ class VLAConfig:
             the small presets turn it on (see README, "Choices").
         image_tokens: visual tokens per image (the VQ grid); set by the stage from the
             tokenizer, needed when ``cell_embedding`` is on.
+        visual_features: ``"none"`` (the paper: VQ ids only) or ``"conv"``: a convolutional
+            stem adds a continuous feature of its cell to every visual token of an observed
+            image (see `visual_features.ConvStem`).
+        visual_feature_width: channels of the stem's first convolution.
+        image_size: input frame size, set by the stage, needed with ``visual_features="conv"``.
     """
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
@@ -133,6 +139,9 @@ class VLAConfig:
     )
     cell_embedding: bool = False
     image_tokens: int = 0
+    visual_features: str = "none"
+    visual_feature_width: int = 32
+    image_size: int = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.backbone, Mapping):  # built from a plain mapping (YAML)
@@ -146,6 +155,8 @@ class VLAConfig:
             raise ValueError(f"latent_weight must be >= 0, got {self.latent_weight}")
         if self.latent_head_depth < 1:
             raise ValueError(f"latent_head_depth must be >= 1, got {self.latent_head_depth}")
+        if self.visual_features not in VISUAL_FEATURES:
+            raise ValueError(f"visual_features must be one of {VISUAL_FEATURES}, got {self.visual_features!r}")
 
 
 # Presets ---------------------------------------------------------------------------------

@@ -23,12 +23,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import torch
 import torch.nn.functional as F
 from torch import nn
 from transformers import AutoModelForCausalLM, LlamaConfig, Qwen2Config, PreTrainedModel
 
 from cowvla.models.vla.config import LOSS_GROUPS, BackboneConfig, VLAConfig
+from cowvla.models.vla.visual_features import ConvStem
 from cowvla.tokenizers.vocab import VocabLayout
 
 IGNORE_INDEX = -100
@@ -126,7 +129,9 @@ class VLADecoder(nn.Module):
     ``input_ids (B, L) long``, ``attention_mask (B, L)``, ``labels (B, L) long`` (the target id
     at supervised positions, ``-100`` elsewhere; position t is predicted from position t − 1),
     ``loss_groups (B, L) long`` (index into ``LOSS_GROUPS``), and, when ``latent_weight > 0``
-    and a row holds Q, ``latent_target (B, D) float`` with ``latent_mask (B,) bool``.
+    and a row holds Q, ``latent_target (B, D) float`` with ``latent_mask (B,) bool``; with
+    ``visual_features="conv"``, ``images (B, K, 3, H, W)`` and ``image_mask (B, K)``, the
+    pixels of each row's first K (observed) images (see `embed`).
     """
 
     def __init__(self, config: VLAConfig, layout: VocabLayout):
@@ -147,33 +152,62 @@ class VLADecoder(nn.Module):
                 raise ValueError(f"cell_embedding needs image_tokens >= 1 (visual tokens per image), got {config.image_tokens}")
             self.cell_embedding = nn.Embedding(config.image_tokens, hidden, dtype=dtype)
             nn.init.normal_(self.cell_embedding.weight, std=self.lm.config.initializer_range)
+        self.visual_stem = None
+        if config.visual_features == "conv":
+            grid = math.isqrt(config.image_tokens)
+            if grid * grid != config.image_tokens or config.image_size < 1:
+                raise ValueError(f"visual_features=conv needs a square VQ grid and image_size >= 1, got "
+                                 f"image_tokens={config.image_tokens}, image_size={config.image_size}")
+            self.visual_stem = ConvStem(config.image_size, grid, config.visual_feature_width, hidden).to(dtype)
 
     # Building blocks (also used by `generation`) ------------------------------------------
     @property
     def lm_head(self) -> nn.Module:
         return self.lm.get_output_embeddings()
 
-    def embed(self, input_ids: torch.Tensor, visual_before: torch.Tensor | None = None) -> torch.Tensor:
+    def embed(self, input_ids: torch.Tensor, visual_before: torch.Tensor | None = None,
+              images: torch.Tensor | None = None, image_mask: torch.Tensor | None = None) -> torch.Tensor:
         """Token embeddings ``(B, L, H)`` with Q substituted at ``motion_query`` positions and,
         with ``cell_embedding``, each visual token's grid-cell embedding added.
 
         ``visual_before (B,)`` counts the visual tokens that precede ``input_ids`` in their
         sequences (cached decoding feeds only the new tokens); ``None`` means none.
+        ``images (B, K, 3, H, W)`` in [-1, 1] are the pixels of each sequence's first K images
+        (with ``image_mask (B, K)`` marking the real ones): with ``visual_features="conv"`` their
+        visual tokens get the stem's cell features added. Without images nothing is added.
         """
         embeds = self.lm.get_input_embeddings()(input_ids)
         is_q = (input_ids == self.layout.motion_query_id).unsqueeze(-1)  # (B, L, 1)
         embeds = torch.where(is_q, self.motion_query, embeds)
-        if self.cell_embedding is None:
+        use_stem = self.visual_stem is not None and images is not None
+        if self.cell_embedding is None and not use_stem:
             return embeds
         visual = self.layout.ranges["visual"]
         is_visual = (input_ids >= visual.start) & (input_ids < visual.stop)
         # Every image is exactly image_tokens codes in raster order, so a code's cell is its
-        # running count of visual tokens modulo the grid size.
+        # running count of visual tokens modulo the grid size, and its image the quotient.
         count = is_visual.long().cumsum(1) - 1
         if visual_before is not None:
             count = count + visual_before.unsqueeze(1)
-        cells = self.cell_embedding(count.clamp(min=0) % self.config.image_tokens)  # (B, L, H)
-        return embeds + cells * is_visual.unsqueeze(-1)
+        count = count.clamp(min=0)
+        if self.cell_embedding is not None:
+            cells = self.cell_embedding(count % self.config.image_tokens)  # (B, L, H)
+            embeds = embeds + cells * is_visual.unsqueeze(-1)
+        if use_stem:
+            embeds = embeds + self._image_features(images, image_mask, count, is_visual)
+        return embeds
+
+    def _image_features(self, images, image_mask, count, is_visual) -> torch.Tensor:
+        """``(B, L, H)``: the stem feature of each visual token's cell, zero where none applies."""
+        B, K = images.shape[:2]
+        T = self.config.image_tokens
+        feats = self.visual_stem(images.flatten(0, 1).to(self.motion_query.dtype)).reshape(B, K * T, -1)
+        if image_mask is None:
+            image_mask = torch.ones(B, K, dtype=torch.bool, device=images.device)
+        image = count // T  # (B, L) which image of the sequence a visual token belongs to
+        valid = is_visual & (image < K) & image_mask.gather(1, image.clamp(max=K - 1))
+        gathered = feats.gather(1, count.clamp(max=K * T - 1).unsqueeze(-1).expand(-1, -1, feats.shape[-1]))
+        return gathered * valid.unsqueeze(-1)
 
     def hidden_states(
         self,
@@ -183,15 +217,18 @@ class VLADecoder(nn.Module):
         cache=None,
         use_cache: bool = False,
         visual_before: torch.Tensor | None = None,
+        images: torch.Tensor | None = None,
+        image_mask: torch.Tensor | None = None,
     ):
         """Final hidden states ``(B, L, H)`` and the KV cache (``None`` unless ``use_cache``).
 
         ``cache`` is a `transformers` KV cache (``past_key_values`` in older releases); with it,
         ``input_ids`` are only the new tokens while ``attention_mask`` covers past and new ones,
-        and ``visual_before`` counts the visual tokens already in the cache (see `embed`).
+        and ``visual_before`` counts the visual tokens already in the cache (see `embed`, also
+        for ``images`` and ``image_mask``).
         """
         out = self.lm.base_model(
-            inputs_embeds=self.embed(input_ids, visual_before),
+            inputs_embeds=self.embed(input_ids, visual_before, images, image_mask),
             attention_mask=attention_mask,
             position_ids=position_ids,
             cache=cache,
@@ -205,7 +242,8 @@ class VLADecoder(nn.Module):
     # Training ------------------------------------------------------------------------------
     def forward(self, batch: dict[str, torch.Tensor], return_logits: bool = False) -> VLAOutput:
         input_ids = batch["input_ids"]
-        hidden, _ = self.hidden_states(input_ids, batch["attention_mask"])  # (B, L, H)
+        hidden, _ = self.hidden_states(input_ids, batch["attention_mask"], images=batch.get("images"),
+                                       image_mask=batch.get("image_mask"))  # (B, L, H)
         metrics: dict[str, float] = {}
         loss = self._token_losses(hidden, input_ids, batch["labels"], batch["loss_groups"], metrics)
         z_hat = None

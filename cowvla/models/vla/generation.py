@@ -69,6 +69,8 @@ def constrained_decode(
     use_cache: bool = True,
     costs: np.ndarray | None = None,
     budget: int = 0,
+    images: torch.Tensor | None = None,
+    image_mask: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Decode up to ``max_new_tokens`` global ids per prompt, only ids where ``allowed`` is True.
 
@@ -78,7 +80,8 @@ def constrained_decode(
     Greedy when ``temperature == 0``, else sampling from ``softmax(logits / temperature)``.
     Stops early once every row has emitted ``stop_id``; a finished row keeps emitting
     ``stop_id``. ``use_cache=False`` re-runs the whole sequence each step (a reference for the
-    cached path). Returns ``tokens (B, T)``, their ``logprobs (B, T)`` under the constrained
+    cached path). ``images``/``image_mask`` are the prompts' observed images (see
+    `VLADecoder.embed`); they enter with the prompt, before any generated token. Returns ``tokens (B, T)``, their ``logprobs (B, T)`` under the constrained
     distribution at temperature 1, and ``finished (B,)`` bool.
     """
     device = model.motion_query.device
@@ -93,13 +96,15 @@ def constrained_decode(
     step_ids, step_pos, cache = input_ids, position_ids, None
     visual = model.layout.ranges["visual"]
     visual_before = torch.zeros(B, dtype=torch.long, device=device)  # visual tokens already cached
-    for _ in range(max_new_tokens):
+    for step in range(max_new_tokens):
         if use_cache:
+            step_images = (images, image_mask) if step == 0 else (None, None)
             hidden, cache = model.hidden_states(step_ids, attention_mask, step_pos, cache, use_cache=True,
-                                                visual_before=visual_before)
+                                                visual_before=visual_before, images=step_images[0],
+                                                image_mask=step_images[1])
             visual_before = visual_before + ((step_ids >= visual.start) & (step_ids < visual.stop)).sum(1)
         else:
-            hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids)
+            hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids, images=images, image_mask=image_mask)
         row_allowed = allowed_t.expand(B, -1)
         if costs_t is not None:
             left = budget - spent  # (B,)
@@ -146,11 +151,14 @@ def generate_action_chunks(
     use_cache: bool = True,
     token_lengths: np.ndarray | None = None,
     n_coefficients: int = 0,
+    images: torch.Tensor | None = None,
+    image_mask: torch.Tensor | None = None,
 ) -> GeneratedTokens:
     """One FAST chunk per prompt (each ending in ``boa``), decoded until ``eoa`` or the limit.
 
     With ``token_lengths`` (`FastTokenizer.token_lengths`) every chunk holds exactly
     ``n_coefficients`` coefficients; give ``max_new_tokens >= n_coefficients + 1``.
+    ``images``/``image_mask``: the prompts' observed keyframes, for ``visual_features="conv"``.
     """
     layout = model.layout
     _check_last(prompts, layout.boa_id, "boa")
@@ -164,7 +172,8 @@ def generate_action_chunks(
         costs = np.zeros(layout.size, dtype=np.int64)
         costs[actions.start : actions.start + len(token_lengths)] = token_lengths
     tokens, logprobs, finished = constrained_decode(
-        model, prompts, allowed, max_new_tokens, layout.eoa_id, temperature, generator, use_cache, costs, n_coefficients
+        model, prompts, allowed, max_new_tokens, layout.eoa_id, temperature, generator, use_cache, costs, n_coefficients,
+        images, image_mask,
     )
     chunks, scores = [], []
     for row, lp in zip(tokens.tolist(), logprobs.tolist()):
@@ -195,10 +204,11 @@ def generate_visual_tokens(
 
 
 @torch.no_grad()
-def last_hidden_states(model: VLADecoder, prompts: list[list[int]]) -> torch.Tensor:
-    """``(B, H)`` final hidden state at each prompt's last token (prompts left-padded together)."""
+def last_hidden_states(model: VLADecoder, prompts: list[list[int]], images: torch.Tensor | None = None) -> torch.Tensor:
+    """``(B, H)`` final hidden state at each prompt's last token (prompts left-padded together);
+    ``images (B, K, 3, H, W)``: the prompts' observed images, for ``visual_features="conv"``."""
     input_ids, attention_mask, position_ids = left_pad(prompts, model.layout.pad_id, model.motion_query.device)
-    hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids)
+    hidden, _ = model.hidden_states(input_ids, attention_mask, position_ids, images=images)
     return hidden[:, -1]
 
 
