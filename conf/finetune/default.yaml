@@ -2,7 +2,8 @@
 # lambda1=0.1, lambda2=0.01 (Implementation Details).
 n_keyframes: 2
 chunk_len: 10
-window_stride: 5      # steps between training-window starts (1,000 demos give about 3,700 windows)
+window_stride: 5      # steps between training-window starts
+demos_per_task: null  # co-fine-tune on the first k demos of each task (the data-efficiency sweep); null: all
 lambda1: 0.1
 lambda2: 0.01
 use_query: true

@@ -184,6 +184,11 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
     files = write_table(table, out, name)
     print(files.md.read_text())
     print(f"tables: {files.csv} {files.md} {files.tex}")
+    if "plot" in spec:
+        from analysis.data_efficiency import plot_data_efficiency
+
+        figure = plot_data_efficiency(long, spec.plot.x, spec.plot.lines, out, name)
+        print(f"figure: {figure.png}")
     with start_run(cfg, "sweep", name, Path(cfg.paths.root) / cfg.paths.runs) as run:
         run.log_table(f"{name}_table", pd.read_csv(files.csv))
 

@@ -98,6 +98,8 @@ def validate(cfg: DictConfig) -> None:
     _check(ft.lambda2 >= 0, f"finetune.lambda2={ft.lambda2}: must be >= 0")
     _check(ft.n_keyframes >= 1, f"finetune.n_keyframes={ft.n_keyframes}: N must be >= 1")
     _check(ft.chunk_len >= 1, f"finetune.chunk_len={ft.chunk_len}: l_a must be >= 1")
+    _check(ft.demos_per_task is None or 1 <= ft.demos_per_task <= bench.demos_per_task,
+           f"finetune.demos_per_task={ft.demos_per_task}: expected null or 1..benchmark.demos_per_task={bench.demos_per_task}")
     _check(ft.curve_every >= 0 and ft.curve_every % ft.optim.ckpt_every == 0,
            f"finetune.curve_every={ft.curve_every}: expected 0 (off) or a multiple of "
            f"finetune.optim.ckpt_every={ft.optim.ckpt_every} (curve points are taken at checkpoints)")

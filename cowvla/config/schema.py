@@ -122,6 +122,7 @@ class FinetuneConf:
     n_keyframes: int = 2  # N
     chunk_len: int = 10  # l_a
     window_stride: int = 1  # steps between the starts of consecutive training windows
+    demos_per_task: Optional[int] = None  # co-fine-tune on the first k demos of each task; None: all
     lambda1: float = 0.1  # latent-motion loss weight
     lambda2: float = 0.01  # keyframe visual-token loss weight
     use_query: bool = True

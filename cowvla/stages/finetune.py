@@ -1,7 +1,8 @@
 """Stage ``finetune``: co-fine-tune on keyframes and action chunks (paper §3.4).
 
 Sequences ``[T, ṽ1, Q, A1, ṽ2, A2, …, ṽN, A_N]`` from the action-labelled ``demos`` split:
-N keyframes every l_a steps and the FAST ids of the chunk after each. Loss
+N keyframes every l_a steps and the FAST ids of the chunk after each (from the first
+``finetune.demos_per_task`` demos of every task when that is set: the data-efficiency sweep). Loss
 ``Σ CE(A_j) + λ1 ‖ẑ − z(V_1:f)‖² + λ2 Σ CE(ṽ_j)``, where z is the extractor's latent of the
 window's N·l_a frames (resampled to f). Starts from the ``pretrain`` artifact unless the
 variant has none (``wo_la``) or ``finetune.init_from_pretrain=false``. With
@@ -74,6 +75,8 @@ def build(ctx: StageContext, out: Path) -> dict:
     text = TextIds(data_dir)
     sampler = KeyframeSampler(demos.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
     starts = np.asarray(sampler.windows, dtype=np.int64)  # (M, 2) (episode, t)
+    if ft.demos_per_task is not None:
+        starts = starts[np.isin(starts[:, 0], first_demos_per_task(demos.dataset.task_indices, ft.demos_per_task))]
     horizon = ft.n_keyframes * ft.chunk_len
 
     sequences, keyframe_rows = [], []
@@ -102,6 +105,16 @@ def build(ctx: StageContext, out: Path) -> dict:
                               "use_query": ft.use_query, "fast_dir": str(ctx.input_path("fast")),
                               "vq_dir": str(ctx.input_path("vq")), "data_dir": str(data_dir)})
     return training_metrics(sequences, model, result)
+
+
+def first_demos_per_task(task_indices: np.ndarray, k: int) -> np.ndarray:
+    """Episode indices of the first ``k`` demos of every task (in dataset order)."""
+    rank = np.zeros(len(task_indices), dtype=np.int64)
+    seen: dict[int, int] = {}
+    for e, task in enumerate(task_indices.tolist()):
+        rank[e] = seen.get(task, 0)
+        seen[task] = rank[e] + 1
+    return np.flatnonzero(rank < k)
 
 
 def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from cowvla.commands.sweep import load_sweep, run_configs, sweep_points
@@ -33,6 +34,25 @@ def test_n_la_grid_is_the_full_product():
     runs = run_configs("n_la_grid", load_sweep("n_la_grid"), [])
     grid = {(cfg.finetune.n_keyframes, cfg.finetune.chunk_len) for _, cfg in runs}
     assert grid == {(n, l) for n in (1, 2, 3, 4, 5) for l in (5, 10, 20, 25)}
+
+
+def test_data_efficiency_shares_everything_upstream_of_finetuning():
+    runs = run_configs("data_efficiency", load_sweep("data_efficiency"), [])
+    grid = {(cfg.ablation, cfg.finetune.demos_per_task) for _, cfg in runs}
+    assert grid == {(a, k) for a in ("wo_la", "motion_cot") for k in (5, 10, 25, 100)}
+    keys = [plan_keys(cfg) for _, cfg in runs]
+    for stage in ("data", "vq", "fast"):
+        assert len({k[stage] for k in keys}) == 1
+    assert len({k["pretrain"] for k in keys if "pretrain" in k}) == 1
+    assert len({k["finetune"] for k in keys}) == 8
+
+
+def test_first_demos_per_task_keeps_dataset_order_within_each_task():
+    from cowvla.stages.finetune import first_demos_per_task
+
+    tasks = np.array([0, 0, 0, 1, 1, 2, 0])
+    assert first_demos_per_task(tasks, 2).tolist() == [0, 1, 3, 4, 5]
+    assert first_demos_per_task(tasks, 10).tolist() == list(range(7))
 
 
 def test_plan_cli_lists_pairs_and_one_shared_pretraining(tmp_path):
