@@ -35,9 +35,14 @@ def _stage_lines(stdout: str) -> dict[str, str]:
 def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     first = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=wandb_offline", timeout=300)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "pretrain", "finetune", "eval")}
+    assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "pretrain", "finetune", "eval",
+                                                              "state_bc", "pixel_bc")}
     table_head = next(line for line in first.stdout.splitlines() if "(checkpoint)" in line)
-    assert table_head.split()[1:] == ["(checkpoint)", "scripted", "expert_chunks", "random"]
+    assert table_head.split()[1:] == ["(checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"]
+    ladder = json.loads((tmp_path / "summaries" / "default" / "motion_cot.json").read_text())["policies"]
+    assert list(ladder) == ["motion_cot (checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"]
+    assert ladder["pixel_bc"]["budget"]["steps"] == 4 and ladder["state_bc"]["budget"]["train_seconds"] > 0
+    assert all(0 <= r["summary"]["average"]["progress"]["mean"] <= 1 for r in ladder.values())
     summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
     assert set(summary["suites"]) == {"spatial", "object", "goal", "long"}
     assert all(0.0 <= s["success"] <= 1.0 and s["n"] == 10 for s in summary["suites"].values())
