@@ -1,5 +1,5 @@
 # Everything a fresh machine needs: `make train` (the main job) and `make test`.
-# The editable install is in "compat" mode so Hydra finds hydra_plugins/cowvla_sweepers (a namespace package).
+# The editable install puts the checkout on sys.path, so Hydra finds hydra_plugins/ in place.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 export OMP_NUM_THREADS ?= 2
@@ -11,7 +11,7 @@ setup: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[test]" --config-settings editable_mode=compat
+	$(PY) -m pip install -q -e ".[test]"
 	touch $@
 
 train: setup

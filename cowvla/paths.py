@@ -1,8 +1,8 @@
 """Where the shipped configuration lives.
 
-In a checkout, ``conf/`` and ``sweeps/`` sit next to the ``cowvla`` package; after a plain
-``pip install .`` they are installed inside it as ``cowvla/_conf`` and ``cowvla/_sweeps``.
-``COWVLA_SWEEPS_DIR`` points ``cowvla sweep`` at a folder of your own sweep files instead.
+``conf/`` and ``sweeps/`` sit at the top of the checkout; a wheel ships them inside the package
+as ``cowvla/_conf`` and ``cowvla/_sweeps``. ``COWVLA_SWEEPS_DIR`` points ``cowvla sweep`` at a
+folder of your own sweep files instead.
 """
 
 from __future__ import annotations
@@ -13,23 +13,23 @@ from pathlib import Path
 _PACKAGE = Path(__file__).resolve().parent
 
 
-def _first_existing(*candidates: Path) -> Path:
-    for candidate in candidates:
-        if candidate.is_dir():
-            return candidate
-    raise FileNotFoundError(f"none of {[str(c) for c in candidates]} exists; is cowvla installed correctly?")
+def _shipped(name: str) -> Path:
+    """``cowvla/_<name>`` in an installed wheel, else ``<name>/`` beside the package (a checkout)."""
+    path = _PACKAGE / f"_{name}"
+    return path if path.is_dir() else _PACKAGE.parent / name
 
 
 def config_dir() -> Path:
     """The Hydra config tree (``conf/``)."""
-    return _first_existing(_PACKAGE.parent / "conf", _PACKAGE / "_conf")
+    return _shipped("conf")
 
 
 def sweeps_dir() -> Path:
     """The sweep definitions (``sweeps/``, or ``$COWVLA_SWEEPS_DIR``)."""
-    if os.environ.get("COWVLA_SWEEPS_DIR"):
-        return _first_existing(Path(os.environ["COWVLA_SWEEPS_DIR"]))
-    return _first_existing(_PACKAGE.parent / "sweeps", _PACKAGE / "_sweeps")
+    path = Path(os.environ["COWVLA_SWEEPS_DIR"]) if os.environ.get("COWVLA_SWEEPS_DIR") else _shipped("sweeps")
+    if not path.is_dir():
+        raise FileNotFoundError(f"{path}: no sweeps folder; is cowvla installed correctly?")
+    return path
 
 
 def ablation_names() -> list[str]:

@@ -1,4 +1,5 @@
-# Relative paths resolve against `root` (the working directory by default).
-root: .
+# Everything a run writes (artifacts, runs, sweeps, analyses) lands under `root`, a folder
+# that holds no code; relative paths resolve against the working directory.
+root: outputs
 artifacts: artifacts
 runs: runs

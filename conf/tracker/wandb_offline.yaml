@@ -1,4 +1,4 @@
-# W&B offline: no key, no network; `wandb sync runs/<run>/wandb/offline-run-*` uploads later.
+# W&B offline: no key, no network; `wandb sync outputs/runs/<run>/wandb/offline-run-*` uploads later.
 kind: wandb
 mode: offline
 project: cowvla

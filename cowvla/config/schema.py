@@ -151,7 +151,7 @@ class TrackerConf:
 
 @dataclass
 class PathsConf:
-    root: str = "."
+    root: str = "outputs"
     artifacts: str = "artifacts"
     runs: str = "runs"
 

@@ -5,19 +5,23 @@ this one talks to optuna's current API. Storage is an RDB URL (``sqlite:///…``
 ``journal:PATH`` (a journal file); rerunning with the same study name continues the study up
 to ``n_trials`` finished trials. A job that fails (or returns a non-finite value) is recorded
 as a failed trial and the study goes on.
+
+Hydra imports every plugin module at every start, so optuna is imported only when a study runs.
 """
 
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import optuna
 from hydra.core.config_store import ConfigStore
 from hydra.core.utils import JobStatus
 from hydra.plugins.sweeper import Sweeper
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf
+
+if TYPE_CHECKING:
+    import optuna
 
 PARAM_TYPES = ("float", "int", "categorical")
 
@@ -47,7 +51,7 @@ def make_storage(url: str):
     return url
 
 
-def suggest(trial: optuna.Trial, name: str, spec: dict) -> Any:
+def suggest(trial: "optuna.Trial", name: str, spec: dict) -> Any:
     kind = spec.get("type", "float")
     if kind == "float":
         return trial.suggest_float(name, spec["low"], spec["high"], log=spec.get("log", False))
@@ -58,7 +62,9 @@ def suggest(trial: optuna.Trial, name: str, spec: dict) -> Any:
     raise ValueError(f"optuna param {name}: type {kind!r}, expected one of {PARAM_TYPES}")
 
 
-def finished_trials(study: optuna.Study) -> int:
+def finished_trials(study: "optuna.Study") -> int:
+    import optuna
+
     done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)
     return sum(t.state in done for t in study.trials)
 
@@ -81,7 +87,9 @@ class OptunaSweeper(Sweeper):
             hydra_context=hydra_context, task_function=task_function, config=config
         )
 
-    def sweep(self, arguments: list[str]) -> optuna.Study:
+    def sweep(self, arguments: list[str]) -> "optuna.Study":
+        import optuna
+
         study = optuna.create_study(
             study_name=self.study_name, storage=make_storage(self.storage), direction=self.direction,
             sampler=optuna.samplers.TPESampler(seed=self.seed), load_if_exists=True,
