@@ -3,7 +3,7 @@
 Trains on clips of ``lme.clip_len`` (f) consecutive frames of the robot ``video`` split. With
 ``lme.generic_steps > 0`` it first trains on the non-robot ``generic`` split and keeps that
 checkpoint too (``generic_model.pt``), then adapts on robot video: the two ends of the paper's
-Table 5. Reports PSNR/SSIM of reconstructions of held-out robot clips.
+Table 5. The generic phase's training state lives in the scratch folder, outside the artifact. Reports PSNR/SSIM of reconstructions of held-out robot clips.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from cowvla.artifacts import SCRATCH_DIR
 from cowvla.metrics.image import psnr, ssim
 from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig
 from cowvla.models.lme.losses import VAELoss
@@ -103,7 +104,7 @@ def build(ctx: StageContext, out: Path) -> dict:
         generic = load_split(ctx.input_path("data") / "generic")
         generic_optim = {**plain(cfg.lme.optim), "steps": cfg.lme.generic_steps}
         _train_on(training, generic, clip_starts(generic, span), f, stride, DictConfig(generic_optim),
-                  out / "generic", ctx, "lme generic", cfg.lme.disc_lr)
+                  out / SCRATCH_DIR / "generic", ctx, "lme generic", cfg.lme.disc_lr)
         torch.save(extractor.state_dict(), out / "generic_model.pt")
     video = load_split(ctx.input_path("data") / "video")
     starts = clip_starts(video, span)
