@@ -1,13 +1,8 @@
-"""``cowvla analyze WHAT [OVERRIDES]``: the paper's figures and tables from real runs and artifacts.
+"""The analyses ``cowvla analyze WHAT`` runs (see `cowvla.commands.analyze`), by name.
 
 Each analysis reads the latest matching artifact or run under ``paths.root`` unless told which
-(``analysis.lme=DIR``, ``analysis.sweep=NAME``, ``analysis.ablations=[...]``), writes into
-``<paths.root>/analysis/<WHAT>/`` (``analysis.out`` overrides it) and prints the files written.
-It is tracked like a stage: local run files under ``paths.runs`` (stage ``analyze``) and, unless
-``tracker=none``, a W&B run holding the PNGs.
-
-    cowvla analyze motion-clusters analysis.n_clips=100 analysis.k=4
-    cowvla analyze tables analysis.sweep=ablation_table
+(``analysis.lme=DIR``, ``analysis.sweep=NAME``, ``analysis.ablations=[...]``) and writes into
+``<paths.root>/analysis/<WHAT>/`` (``analysis.out`` overrides it).
 """
 
 from __future__ import annotations
@@ -21,10 +16,6 @@ from omegaconf import DictConfig
 
 from analysis import commands
 from analysis.commands import Found, Written
-from cowvla.config.compose import compose
-from cowvla.errors import UserError
-from cowvla.stages.pipeline import runs_root
-from cowvla.tracking import start_run
 
 
 @dataclass(frozen=True)
@@ -64,28 +55,3 @@ ANALYSES: dict[str, Analysis] = {
 
 def output_dir(cfg: DictConfig, name: str) -> Path:
     return Path(cfg.analysis.out) if cfg.analysis.out else Path(cfg.paths.root) / "analysis" / name
-
-
-def analyze_command(args: list[str]) -> int:
-    if not args or args[0].startswith("-"):
-        raise UserError(f"analyze: name an analysis, one of {', '.join(ANALYSES)}")
-    name, overrides = args[0], list(args[1:])
-    if name not in ANALYSES:
-        raise UserError(f"unknown analysis {name!r}: expected one of {', '.join(ANALYSES)}")
-    analysis = ANALYSES[name]
-    cfg = compose(overrides)
-    found = analysis.find(cfg, overrides)  # before the run starts: a missing input leaves nothing behind
-    for what, where in found.sources.items():
-        print(f"{what}: {where}")
-    for note in found.notes:
-        print(f"note: {note}")
-    out = output_dir(cfg, name)
-    with start_run(cfg, "analyze", name, runs_root(cfg)) as run:
-        written = analysis.run(cfg, found.value, out)
-        for png in written.pngs:
-            run.log_media(f"{name}/{png.stem}", png)
-        run.summarize(written.metrics)
-    print(f"cowvla analyze {name}: wrote {len(written.files)} files")
-    for path in written.files:
-        print(f"  {path}")
-    return 0

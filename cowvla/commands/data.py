@@ -23,7 +23,11 @@ def describe(dataset: LeRobotDataset, name: str) -> str:
             f"actions={dataset.has_actions}  image={dataset.image_shape}  fps={dataset.fps:g}  {dataset.root}")
 
 
-def data_command(args: list[str]) -> int:
+def usage() -> str:
+    return "usage: cowvla data {generate,info} [OVERRIDES ...]\n\ngenerate: build the benchmark dataset (stage data); info: print its splits."
+
+
+def run(args: list[str]) -> int:
     if not args or args[0] not in ACTIONS:
         raise UserError(f"data: expected one of {', '.join(ACTIONS)} (cowvla data generate [OVERRIDES])")
     action, rest = args[0], args[1:]

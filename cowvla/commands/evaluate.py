@@ -19,7 +19,15 @@ def expand_shorthands(overrides: list[str]) -> list[str]:
     return out
 
 
-def eval_command(overrides: list[str]) -> int:
+def usage() -> str:
+    return (
+        "usage: cowvla eval [policy=checkpoint|scripted|expert_chunks|random|replay] [checkpoint=DIR] [OVERRIDES ...]\n\n"
+        "Score a policy on the fixed initial states of every suite (Wilson 95% intervals).\n"
+        "checkpoint=DIR takes a finetune artifact directory; without it, the variant's own chain is built."
+    )
+
+
+def run(overrides: list[str]) -> int:
     cfg = compose(expand_shorthands(overrides))
     outcomes = run_pipeline(cfg, target="eval")
     print((outcomes["eval"].artifact.path / "table.txt").read_text())

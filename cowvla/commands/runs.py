@@ -12,7 +12,14 @@ from cowvla.tracking.registry import filter_runs, format_runs, load_runs
 FORMATS = ("table", "csv", "md", "json")
 
 
-def runs_command(args: list[str]) -> int:
+def usage() -> str:
+    return (
+        "usage: cowvla runs [--group G] [--ablation A] [--stage S] [--format table|csv|md|json] [OVERRIDES ...]\n\n"
+        "List local runs (one per executed stage) from paths.runs."
+    )
+
+
+def run(args: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="cowvla runs", add_help=False)
     parser.add_argument("--group")
     parser.add_argument("--ablation")

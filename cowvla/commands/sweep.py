@@ -114,7 +114,7 @@ def print_plan(name: str, spec: DictConfig, overrides: list[str]) -> None:
     for stage in dict.fromkeys(s for k in keys for s in k):
         entries = [(key, n) for (s, key), n in shared.items() if s == stage]
         text = ", ".join(f"{key} x{n}" for key, n in entries)
-        print(f"  {stage:<9} {len(entries)} artifact(s): {text}")
+        print(f"  {stage:<16} {len(entries)} artifact(s): {text}")
 
 
 def sweep_job(cfg: DictConfig) -> float:
@@ -188,7 +188,16 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
         run.log_table(f"{name}_table", pd.read_csv(files.csv))
 
 
-def sweep_command(args: list[str]) -> int:
+def usage() -> str:
+    return (
+        "usage: cowvla sweep NAME [-m] [--plan] [--only I,J] [launcher=serial|joblib|submitit_local|slurm] [OVERRIDES ...]\n\n"
+        f"sweeps: {', '.join(sweep_names())}\n"
+        "-m runs it as a Hydra multirun; --plan prints every run's overrides and the stage artifacts\n"
+        "they share, running nothing; --only runs a subset of the runs by index."
+    )
+
+
+def run(args: list[str]) -> int:
     name, multirun, plan, only, overrides = _split_args(args)
     spec = select_points(load_sweep(name), only)
     launcher, overrides = _launcher(overrides)

@@ -12,6 +12,7 @@ import json
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.config.compose import compose
+from cowvla.paths import ablation_names
 from cowvla.stages.pipeline import run_pipeline
 
 BASELINES = ("scripted", "expert_chunks", "random")
@@ -45,7 +46,20 @@ def _baseline(cfg: DictConfig, policy: str) -> dict:
     return json.loads((outcome.artifact.path / "summary.json").read_text())
 
 
-def train_command(overrides: list[str]) -> int:
+def usage() -> str:
+    return (
+        "usage: cowvla train [OVERRIDES ...]\n\n"
+        "Run data -> vq -> fast -> lme -> lam -> latents -> pretrain -> finetune -> eval for one variant,\n"
+        "reusing every stage whose artifact already exists.\n\n"
+        f"ablations (+ablation=NAME or ablation=NAME): {', '.join(ablation_names())}\n"
+        "presets (preset=NAME): smoke, cpu (default), paper\n"
+        "examples: cowvla train +ablation=motion_cot\n"
+        "          cowvla train +ablation=motion_cot finetune.lambda2=0.01 stages.force=[finetune]\n"
+        "          cowvla train ablation=wo_la preset=smoke tracker=none"
+    )
+
+
+def run(overrides: list[str]) -> int:
     cfg = compose(overrides)
     print(f"cowvla train: ablation={cfg.ablation} preset={cfg.preset} experiment={cfg.experiment}")
     outcomes = run_pipeline(cfg, target="eval")

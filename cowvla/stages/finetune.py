@@ -23,8 +23,8 @@ from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
-from cowvla.stages.frames import load_split
-from cowvla.stages.latents import latent_cache
+from cowvla.stages.frames import SplitFrames, load_split
+from cowvla.stages.latents import LatentCache, node
 from cowvla.stages.vla_common import (
     TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
 )
@@ -45,7 +45,7 @@ def uses_latent(cfg: DictConfig) -> bool:
 def inputs(cfg: DictConfig) -> list[str]:
     names = ["data", "vq", "fast"]
     if uses_latent(cfg):
-        names.append("lme")
+        names.append(node("finetune"))
     if from_pretrain(cfg):
         names.append("pretrain")
     return names
@@ -63,6 +63,25 @@ def config_slice(cfg: DictConfig) -> dict:
     }
 
 
+LATENT_SPLIT = "demos"
+
+
+def latent_span(cfg: DictConfig) -> int:
+    return cfg.finetune.n_keyframes * cfg.finetune.chunk_len
+
+
+def window_geometry(cfg: DictConfig) -> dict:
+    ft = cfg.finetune
+    return {"n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len, "stride": ft.window_stride}
+
+
+def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
+    """``(M, 2)`` (episode, t) of every training window: N keyframes l_a steps apart."""
+    ft = cfg.finetune
+    sampler = KeyframeSampler(split.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
+    return np.asarray(sampler.windows, dtype=np.int64)
+
+
 def build(ctx: StageContext, out: Path) -> dict:
     cfg, ft = ctx.cfg, ctx.cfg.finetune
     layout = layout_for(cfg)
@@ -71,9 +90,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     tokens = load_tokens(ctx.input_path("vq"), "demos")
     chunk_ids = ChunkIds(ctx.input_path("fast"))
     text = TextIds(data_dir)
-    sampler = KeyframeSampler(demos.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
-    starts = np.asarray(sampler.windows, dtype=np.int64)  # (M, 2) (episode, t)
-    horizon = ft.n_keyframes * ft.chunk_len
+    starts = windows(cfg, demos)
 
     sequences = []
     for episode, t in starts:
@@ -81,7 +98,7 @@ def build(ctx: StageContext, out: Path) -> dict:
         flat = demos.offsets[episode] + steps
         sequences.append(build_finetune(text(demos.dataset.instructions[episode]), [tokens[i] for i in flat],
                                         [chunk_ids[i] for i in flat], layout, use_query=ft.use_query))
-    latents = latent_cache(ctx, "demos", demos, starts, horizon).latents if uses_latent(cfg) else None
+    latents = LatentCache.load(ctx.input_path("latents")).latents if uses_latent(cfg) else None
     group_weights = {"action": 1.0, "visual_first": ft.lambda2, "visual_future": ft.lambda2}
     model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,
                           group_weights)

@@ -1,8 +1,11 @@
-"""Latent-target caches: the extractor's z_m / z_s / Wan z for every window a VLA stage reads.
+"""Stage ``latents``: the extractor's z_m / z_s / Wan z for every window a VLA stage reads.
 
-A cache is itself a content-addressed artifact (``artifacts/latents/<key>``) keyed by the
-extractor, the data, the split, the target kind and the window geometry, so the fine-tuning
-runs of a λ sweep share one cache and pixels are encoded once. A window of ``span`` frames is
+One ``latents`` artifact per consumer (``pretrain`` reads windows of the ``video`` split,
+``finetune`` windows of the ``demos`` split), keyed by the extractor, the data, the target kind
+and the consumer's window geometry, so the fine-tuning runs of a λ sweep share one cache and
+pixels are encoded once. A consumer module says which windows it reads: ``LATENT_SPLIT``,
+``latent_span(cfg)``, ``window_geometry(cfg)`` (what decides its windows, hashed) and
+``windows(cfg, split)`` (the ``(M, 2)`` (episode, t) starts). A window of ``span`` frames is
 resampled uniformly to the extractor's f frames (the paper samples 16 frames from the frames
 its keyframes cover). Per-dimension mean and std are saved so targets can be standardised.
 """
@@ -10,17 +13,20 @@ its keyframes cover). Per-dimension mean and std are saved so targets can be sta
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import torch
+from omegaconf import DictConfig
 from tqdm import tqdm
 
-from cowvla.artifacts import artifact_key
-from cowvla.stages.base import StageContext
-from cowvla.stages.frames import SplitFrames, to_tensor
+from cowvla.stages.base import Stage, StageContext
+from cowvla.stages.frames import SplitFrames, load_split, to_tensor
 from cowvla.stages.lme import load_extractor
 
+NAME = "latents"
 ENCODE_BATCH = 16
 
 
@@ -66,21 +72,28 @@ def encode_targets(extractor, target: str, split: SplitFrames, rows: np.ndarray,
     return np.concatenate(out)
 
 
-def latent_cache(ctx: StageContext, split_name: str, split: SplitFrames, starts: np.ndarray, span: int) -> LatentCache:
-    """Build (or reuse) the cache of ``ctx.cfg.pretrain.target`` latents for these windows."""
-    target, lme = ctx.cfg.pretrain.target, ctx.inputs["lme"]
-    n_frames = ctx.cfg.lme.clip_len
-    spec = {"split": split_name, "target": target, "span": span, "n_frames": n_frames,
-            "starts_digest": artifact_key("starts", {"starts": starts.tolist()}, {})}
-    inputs = {"lme": lme.key, "data": ctx.inputs["data"].key}
-    key = artifact_key("latents", spec, inputs)
+def node(consumer: str) -> str:
+    """The pipeline node of ``consumer``'s latents (its input named ``latents``)."""
+    return f"{NAME}/{consumer}"
 
-    def builder(work: Path) -> dict:
-        extractor = load_extractor(lme.path, ctx.device)
-        raw = encode_targets(extractor, target, split, window_rows(split, starts, span, n_frames), ctx.device)
-        mean, std = raw.mean(0), raw.std(0) + 1e-6
-        np.savez(work / "latents.npz", latents=((raw - mean) / std).astype(np.float32), mean=mean, std=std)
-        return {"windows": len(raw), "dim": raw.shape[1]}
 
-    artifact, _ = ctx.store.build("latents", key, spec, inputs, builder)
-    return LatentCache.load(artifact.path)
+def config_slice(cfg: DictConfig, consumer: ModuleType) -> dict:
+    return {"split": consumer.LATENT_SPLIT, "target": cfg.pretrain.target, "span": consumer.latent_span(cfg),
+            "n_frames": cfg.lme.clip_len, "windows": consumer.window_geometry(cfg)}
+
+
+def build(ctx: StageContext, out: Path, consumer: ModuleType) -> dict:
+    spec = config_slice(ctx.cfg, consumer)
+    split = load_split(ctx.input_path("data") / spec["split"])
+    rows = window_rows(split, consumer.windows(ctx.cfg, split), spec["span"], spec["n_frames"])
+    extractor = load_extractor(ctx.input_path("lme"), ctx.device)
+    raw = encode_targets(extractor, spec["target"], split, rows, ctx.device)
+    mean, std = raw.mean(0), raw.std(0) + 1e-6
+    np.savez(out / "latents.npz", latents=((raw - mean) / std).astype(np.float32), mean=mean, std=std)
+    return {"windows": len(raw), "dim": raw.shape[1]}
+
+
+def stage_for(consumer: ModuleType) -> Stage:
+    """The latents stage that feeds ``consumer`` (enabled when it regresses a latent)."""
+    return Stage(NAME, lambda cfg: ["data", "lme"], partial(config_slice, consumer=consumer),
+                 partial(build, consumer=consumer), enabled=consumer.uses_latent)

@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 from cowvla.artifacts import Artifact, ArtifactStore, artifact_key
 from cowvla.errors import UserError
 from cowvla.stages.base import StageContext
-from cowvla.stages.registry import STAGES, STAGE_ORDER
+from cowvla.stages.registry import STAGE_NAMES, STAGE_ORDER, STAGES
 from cowvla.tracking import start_run
 from cowvla.training.loop import pick_device
 from cowvla.training.seed import seed_everything
@@ -42,7 +42,7 @@ def runs_root(cfg: DictConfig) -> Path:
 
 
 def required_stages(cfg: DictConfig, target: str) -> list[str]:
-    """The enabled stages ``target`` depends on (itself included), in pipeline order."""
+    """The enabled nodes ``target`` depends on (itself included), in pipeline order."""
     needed: set[str] = set()
 
     def visit(name: str) -> None:
@@ -59,26 +59,30 @@ def required_stages(cfg: DictConfig, target: str) -> list[str]:
     return [name for name in STAGE_ORDER if name in needed]
 
 
+def _by_stage(stage_inputs: list[str], done: dict) -> dict:
+    """A node's inputs, named by their stage (``latents/pretrain`` is pretrain's ``latents``)."""
+    return {STAGES[dep].name: done[dep] for dep in stage_inputs if dep in done}
+
+
 def plan_keys(cfg: DictConfig, target: str = "eval") -> dict[str, str]:
-    """Stage → artifact key for this config, without building anything."""
+    """Node → artifact key for this config, without building anything."""
     keys: dict[str, str] = {}
     for name in required_stages(cfg, target):
         stage = STAGES[name]
-        inputs = {dep: keys[dep] for dep in stage.inputs(cfg) if dep in keys}
-        keys[name] = artifact_key(name, stage.config_slice(cfg), inputs)
+        keys[name] = artifact_key(stage.name, stage.config_slice(cfg), _by_stage(stage.inputs(cfg), keys))
     return keys
 
 
 def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, StageOutcome]:
-    unknown = [s for s in cfg.stages.force if s not in STAGES]
+    unknown = [s for s in cfg.stages.force if s not in STAGE_NAMES and s not in STAGES]
     if unknown:
-        raise UserError(f"stages.force: unknown stage(s) {unknown}; expected some of {list(STAGE_ORDER)}")
+        raise UserError(f"stages.force: unknown stage(s) {unknown}; expected some of {list(STAGE_NAMES)}")
     store, device = store_for(cfg), pick_device(cfg.device)
     keys = plan_keys(cfg, target)
     outcomes: dict[str, StageOutcome] = {}
     for name, key in keys.items():
         stage = STAGES[name]
-        inputs = {dep: outcomes[dep].artifact for dep in stage.inputs(cfg) if dep in outcomes}
+        inputs = _by_stage(stage.inputs(cfg), {dep: o.artifact for dep, o in outcomes.items()})
         config_slice = stage.config_slice(cfg)
         started = time.perf_counter()
         ran = False
@@ -94,10 +98,10 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
                 run.summarize(metrics)
             return metrics
 
-        artifact, _ = store.build(name, key, config_slice, {d: a.key for d, a in inputs.items()}, builder,
-                                  force=name in cfg.stages.force)
+        artifact, _ = store.build(stage.name, key, config_slice, {d: a.key for d, a in inputs.items()}, builder,
+                                  force=stage.name in cfg.stages.force or name in cfg.stages.force)
         seconds = time.perf_counter() - started
         outcomes[name] = StageOutcome(name, key, not ran, seconds, artifact)
-        log(f"[{'ran   ' if ran else 'reused'}] {name:<9} {key}  {seconds:7.1f}s  {artifact.path}")
+        log(f"[{'ran   ' if ran else 'reused'}] {name:<16} {key}  {seconds:7.1f}s  {artifact.path}")
         sys.stdout.flush()
     return outcomes

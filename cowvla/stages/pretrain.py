@@ -17,7 +17,8 @@ from omegaconf import DictConfig
 from cowvla.models.vla.sequences import build_latent_action_pretrain, build_multiframe_pretrain, build_pretrain
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.frames import load_split
-from cowvla.stages.latents import latent_cache
+from cowvla.stages.frames import SplitFrames
+from cowvla.stages.latents import LatentCache, node
 from cowvla.stages.vla_common import (
     TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
 )
@@ -32,7 +33,7 @@ def uses_latent(cfg: DictConfig) -> bool:
 def inputs(cfg: DictConfig) -> list[str]:
     names = ["data", "vq"]
     if uses_latent(cfg):
-        names.append("lme")
+        names.append(node("pretrain"))
     if cfg.pretrain.layout == "latent_action":
         names.append("lam")
     return names
@@ -59,6 +60,22 @@ def span(cfg: DictConfig) -> int:
     return pre.clip_len
 
 
+LATENT_SPLIT = "video"
+
+
+def latent_span(cfg: DictConfig) -> int:
+    return span(cfg)
+
+
+def window_geometry(cfg: DictConfig) -> dict:
+    return {"stride": cfg.pretrain.window_stride}
+
+
+def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
+    """``(M, 2)`` (episode, t) of every pre-training sample."""
+    return sample_starts(split.lengths, span(cfg), cfg.pretrain.window_stride)
+
+
 def sample_starts(lengths: np.ndarray, span_len: int, stride: int) -> np.ndarray:
     """``(M, 2)`` (episode, t) for every window wholly inside an episode, ``t`` every ``stride``."""
     rows = [np.stack([np.full(len(ts), e), ts], 1) for e, n in enumerate(lengths)
@@ -74,13 +91,13 @@ def build(ctx: StageContext, out: Path) -> dict:
     tokens = load_tokens(ctx.input_path("vq"), "video")
     text = TextIds(data_dir)
     span_len = span(cfg)
-    starts = sample_starts(video.lengths, span_len, pre.window_stride)
+    starts = windows(cfg, video)
     flat = video.offsets[starts[:, 0]] + starts[:, 1]
     instructions = [video.dataset.instructions[e] for e in starts[:, 0]]
 
     latents = None
     if uses_latent(cfg):
-        latents = latent_cache(ctx, "video", video, starts, span_len).latents
+        latents = LatentCache.load(ctx.input_path("latents")).latents
     if pre.layout == "latent":
         sequences = [
             build_pretrain(text(ins), tokens[i], tokens[i + span_len - 1] if pre.use_vf else None, layout,

@@ -20,7 +20,8 @@ import torch
 
 from analysis.clips import evenly, most_moving_start, replay_arm_masks, spread_windows
 from analysis.commands import future_prompt
-from analysis.registry import ANALYSES, analyze_command
+from analysis.registry import ANALYSES
+from cowvla.commands.analyze import run as analyze_command
 from cowvla.artifacts import ArtifactStore, write_json_atomic
 from cowvla.commands.sweep import load_sweep, run_configs
 from cowvla.data.lerobot import LeRobotDataset, write_dataset

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from cowvla.cli import COMMANDS, main
 from cowvla.paths import ablation_names
 from tests.conftest import run_cli
 
@@ -13,6 +14,12 @@ def test_top_help_lists_every_subcommand():
     assert result.returncode == 0
     for name in ("train", "sweep", "eval", "analyze", "data", "bench", "runs"):
         assert f"  {name} " in result.stdout
+
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_every_subcommand_prints_its_own_usage(name, capsys):
+    assert main([name, "--help"]) == 0
+    assert capsys.readouterr().out.startswith(f"usage: cowvla {name}")
 
 
 def test_train_help_lists_the_ablations_on_disk():

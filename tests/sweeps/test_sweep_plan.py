@@ -44,6 +44,9 @@ def test_plan_cli_lists_pairs_and_one_shared_pretraining(tmp_path):
         assert f"finetune.lambda1={l1} finetune.lambda2={l2}" in out
     pretrain_line = next(line for line in out.splitlines() if line.strip().startswith("pretrain"))
     assert "1 artifact(s)" in pretrain_line and "x6" in pretrain_line
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  latents/")}
+    assert "1 artifact(s)" in lines["latents/pretrain"] and "x6" in lines["latents/pretrain"]
+    assert "x5" in lines["latents/finetune"]  # the (0, 0), (0.1, 0), (1, 0) ... rows with lambda1 > 0 share one cache
     assert not (tmp_path / "artifacts").exists()  # planning builds nothing
 
 

@@ -15,9 +15,6 @@ import torch
 from cowvla.config.compose import compose
 from cowvla.errors import UserError
 
-BENCHMARKS = ("env", "tokenize", "paper")
-
-
 def bench_env_command(overrides: list[str]) -> dict:
     from cowvla.envs.tabletop.bench import bench_env
 
@@ -80,9 +77,15 @@ def bench_paper_command(overrides: list[str]) -> dict:
             "f": cfg.lme.clip_len}
 
 
-def bench_command(args: list[str]) -> int:
+BENCHMARKS = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command}
+
+
+def usage() -> str:
+    return f"usage: cowvla bench WHAT [OVERRIDES ...]\n\nbenchmarks: {', '.join(BENCHMARKS)}"
+
+
+def run(args: list[str]) -> int:
     if not args or args[0] not in BENCHMARKS:
         raise UserError(f"bench: expected one of {', '.join(BENCHMARKS)}")
-    runner = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command}[args[0]]
-    print(json.dumps(runner(args[1:]), indent=2, default=float))
+    print(json.dumps(BENCHMARKS[args[0]](args[1:]), indent=2, default=float))
     return 0
