@@ -268,9 +268,9 @@ _LME_PRESETS: dict[str, dict[str, Any]] = {
         sample_posterior=True,
     ),
     # 64 / (4 · 2) = 8 → z_s 4×1×8×8, z_m^h/w 8×16×4, D_m = 1024. Two departures from the paper,
-    # both measured on the built-in benchmark (issue 5's note), without which a few CPU minutes
-    # of training give a motion latent whose swap moves nothing in the arm region:
-    # - one query (paper 16): with 4 or 16 the structure latent carries the arm's motion itself;
+    # without which a few CPU minutes of training give a motion latent whose swap moves nothing
+    # in the arm region (docs/results.md):
+    # - one query (paper 16): with more, the structure latent carries the arm's motion itself;
     # - posterior means decoded (VidTwin samples): at KL weight 1e-6 the log-variance stays
     #   near 0, so a sample is unit noise over motion means that differ by ~0.1 between clips.
     "cpu": dict(),
