@@ -15,7 +15,7 @@ from cowvla.data.lerobot import LeRobotDataset
 from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, all_tasks
 from cowvla.models.lme.vidtwin import LatentMotionExtractor, LMEEncoding
 from cowvla.stages.data import split_seed
-from cowvla.stages.frames import to_tensor, to_uint8
+from cowvla.data.frames import to_tensor, to_uint8
 
 ENCODE_BATCH = 16
 

@@ -32,22 +32,23 @@ from analysis.motion_clusters import cluster_motion, plot_cluster_examples, plot
 from analysis.policy_probes import collect_states, fit_probes, plot_probes
 from analysis.sensitivity import plot_sensitivity
 from analysis.sm_recon import plot_sm_recon
-from analysis.sources import (artifact_at, artifacts, finished_runs, input_of, latest_run_artifact, pretrain_of_eval,
+from analysis.sources import (artifacts, finished_runs, latest_run_artifact, pretrain_of_eval,
                               vidtwin_lme)
 from analysis.tables import success_table, write_table
 from cowvla.artifacts import Artifact, write_json_atomic
-from cowvla.commands.sweep import load_sweep, results_table
+from cowvla.stages.sweeps import load_sweep, results_table
 from cowvla.data.lerobot import LeRobotDataset
 from cowvla.envs.tabletop import all_tasks
 from cowvla.errors import UserError
 from cowvla.models.vla.generation import generate_visual_tokens
 from cowvla.models.vla.sequences import build_multiframe_pretrain, build_pretrain
 from cowvla.paths import sweep_names
-from cowvla.policy.vla_policy import VLAPolicy
-from cowvla.stages.frames import to_uint8
+from cowvla.data.frames import to_uint8
 from cowvla.stages.lme import load_extractor
 from cowvla.stages.pipeline import runs_root, store_for
-from cowvla.stages.vla_common import TextIds, load_decoder
+from cowvla.stages.finetune import load_policy
+from cowvla.stages.vla_common import load_decoder, text_ids
+from cowvla.tokenizers.text import TextIds
 from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.training.loop import pick_device
 
@@ -106,7 +107,7 @@ class LMEInputs:
 
 def find_lme(cfg: DictConfig, overrides: list[str]) -> Found:
     lme = vidtwin_lme(cfg)
-    data = input_of(lme, "data")
+    data = lme.input("data")
     return Found(LMEInputs(lme, data), {"lme": str(lme.path), "data": str(data.path)})
 
 
@@ -288,7 +289,7 @@ def find_future_frames(cfg: DictConfig, overrides: list[str]) -> Found:
             notes.append(f"{name}: pre-trained without a future frame (layout {pre['layout']}, "
                          f"use_vf {pre['use_vf']}); skipped")
             continue
-        chains.append(Chain(name, found[1], input_of(found[1], "vq"), input_of(found[1], "data"), horizon, query))
+        chains.append(Chain(name, found[1], found[1].input("vq"), found[1].input("data"), horizon, query))
     if not chains:
         raise UserError(f"no pretrain run of {', '.join(ablations)} that predicts frames under {runs_root(cfg)}; "
                         "run `cowvla train +ablation=motion_cot` first")
@@ -336,7 +337,7 @@ def run_future_frames(cfg: DictConfig, chains: list[Chain], out: Path) -> Writte
     data = chains[0].data
     demos = LeRobotDataset(data.path / "demos")
     episodes = evenly(demos.num_episodes, cfg.analysis.n_examples)
-    text = TextIds(data.path)
+    text = text_ids(data.path)
     tasks = all_tasks()
     names = [_short(f"{tasks[i].suite}/{tasks[i].name}") for i in demos.task_indices[episodes]]
     initial = np.stack([demos.frames(e, [0])[0] for e in episodes])
@@ -453,7 +454,7 @@ def run_tables(cfg: DictConfig, results: SweepResults, out: Path) -> Written:
 
 def find_policy_probes(cfg: DictConfig, overrides: list[str]) -> Found:
     if cfg.analysis.checkpoint is not None:
-        finetune = artifact_at(cfg.analysis.checkpoint, "finetune", "analysis.checkpoint")
+        finetune = Artifact.at(cfg.analysis.checkpoint, "finetune", "analysis.checkpoint")
     else:
         every = artifacts(store_for(cfg), "finetune")
         if not every:
@@ -467,7 +468,7 @@ def run_policy_probes(cfg: DictConfig, finetune: Artifact, out: Path) -> Written
     """Ridge probes from the policy's decision-point state (and from the frame's VQ codes) to the
     end effector, the object to pick, the place region and the expert's action."""
     _at_least("analysis.probe_episodes", cfg.analysis.probe_episodes, 1)
-    policy = VLAPolicy.from_artifact(finetune.path, pick_device(cfg.device))
+    policy = load_policy(finetune, pick_device(cfg.device))
     # The frames must be the size the policy's tokenizer was trained on, whatever the preset now.
     states = collect_states(policy, list(cfg.eval.suites), cfg.analysis.probe_episodes, policy.visual.config.image_size,
                             seed=cfg.analysis.seed)

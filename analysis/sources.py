@@ -1,5 +1,6 @@
-"""Finding what an analysis reads: the latest artifact of a stage, an artifact's inputs, the
-latest finished run of a stage per ablation, and a chain's lineage (eval → finetune → pretrain).
+"""Finding what an analysis reads: the latest artifact of a stage, the latest finished run of a
+stage per ablation, and a chain's lineage (eval → finetune → pretrain). An artifact's own inputs
+resolve through `cowvla.artifacts.Artifact.input`.
 
 Everything here raises `cowvla.errors.UserError` with one line naming what is missing and how
 to make it, so ``cowvla analyze`` on an empty ``paths.root`` exits 2 and writes nothing.
@@ -19,24 +20,6 @@ from cowvla.stages.pipeline import runs_root, store_for
 from cowvla.tracking.registry import load_runs
 
 
-def artifact_at(path: str | Path, stage: str, key_name: str) -> Artifact:
-    """The artifact in folder ``path``, checked to be of ``stage`` (``key_name`` is the override)."""
-    path = Path(path)
-    manifest = path / MANIFEST
-    if not manifest.is_file():
-        raise UserError(f"{key_name}={path}: not an artifact (no {MANIFEST}); "
-                        f"expected a folder like artifacts/{stage}/<key>")
-    found = json.loads(manifest.read_text()).get("stage")
-    if found != stage:
-        raise UserError(f"{key_name}={path}: a {found!r} artifact; expected a {stage} artifact")
-    return Artifact(stage, path.name, path)
-
-
-def store_of(artifact: Artifact) -> ArtifactStore:
-    """The store an artifact lives in (``<store>/<stage>/<key>``), so its inputs resolve beside it."""
-    return ArtifactStore(artifact.path.parent.parent)
-
-
 def artifacts(store: ArtifactStore, stage: str) -> list[Artifact]:
     """Finished artifacts of ``stage``, oldest first (by manifest time, then file time)."""
     found = []
@@ -46,20 +29,8 @@ def artifacts(store: ArtifactStore, stage: str) -> list[Artifact]:
     return [a for *_, a in sorted(found, key=lambda x: x[:2])]
 
 
-def input_of(artifact: Artifact, stage: str) -> Artifact:
-    """The ``stage`` artifact ``artifact`` was built from (its manifest's inputs)."""
-    key = artifact.manifest.get("inputs", {}).get(stage)
-    if key is None:
-        inputs = sorted(artifact.manifest.get("inputs", {}))
-        raise UserError(f"{artifact.path}: has no {stage} input; its inputs are {inputs}")
-    found = store_of(artifact).get(stage, key)
-    if found is None:
-        raise UserError(f"{artifact.path}: its {stage} artifact {store_of(artifact).path(stage, key)} is missing")
-    return found
-
-
 def extractor_kind(lme: Artifact) -> str:
-    return json.loads((lme.path / "lme_config.json").read_text())["kind"]
+    return lme.manifest["config"]["lme"]["kind"]
 
 
 def vidtwin_lme(cfg: DictConfig) -> Artifact:
@@ -68,7 +39,7 @@ def vidtwin_lme(cfg: DictConfig) -> Artifact:
     The Wan 2.1 VAE has one latent, not a structure/motion pair, so its artifacts are skipped.
     """
     if cfg.analysis.lme is not None:
-        lme = artifact_at(cfg.analysis.lme, "lme", "analysis.lme")
+        lme = Artifact.at(cfg.analysis.lme, "lme", "analysis.lme")
         if extractor_kind(lme) != "vidtwin":
             raise UserError(f"analysis.lme={cfg.analysis.lme}: a Wan VAE extractor has no structure/motion latents; "
                             "expected a VidTwin lme artifact")
@@ -104,7 +75,7 @@ def latest_run_artifact(cfg: DictConfig, runs: pd.DataFrame, stage: str, ablatio
 def pretrain_of_eval(eval_artifact: Artifact) -> str | None:
     """Key of the pretrain artifact behind an eval artifact (via its finetune), None if it has none."""
     manifest = eval_artifact.manifest
-    store = store_of(eval_artifact)
+    store = ArtifactStore(eval_artifact.path.parent.parent)
     finetune_key = manifest.get("inputs", {}).get("finetune") or manifest.get("config", {}).get("checkpoint_key")
     finetune = store.get("finetune", finetune_key) if finetune_key else None
     return None if finetune is None else finetune.manifest.get("inputs", {}).get("pretrain")

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cowvla.errors import UserError
+
 MANIFEST = "manifest.json"
 KEY_LENGTH = 16
 
@@ -64,6 +66,33 @@ class Artifact:
     @property
     def metrics(self) -> dict:
         return self.manifest.get("metrics", {})
+
+    def input(self, stage: str) -> "Artifact":
+        """The ``stage`` artifact this one was built from: its manifest's key, in the same store.
+
+        Artifacts name their inputs by key, never by path, so a moved store still resolves.
+        """
+        key = self.manifest.get("inputs", {}).get(stage)
+        if key is None:
+            raise UserError(f"{self.path}: has no {stage} input; its inputs are {sorted(self.manifest.get('inputs', {}))}")
+        store = ArtifactStore(self.path.parent.parent)  # <store>/<stage>/<key>
+        found = store.get(stage, key)
+        if found is None:
+            raise UserError(f"{self.path}: its {stage} artifact {store.path(stage, key)} is missing")
+        return found
+
+    @classmethod
+    def at(cls, path: str | os.PathLike, stage: str, key_name: str) -> "Artifact":
+        """The finished artifact in folder ``path``, checked to be of ``stage`` (``key_name`` is the override)."""
+        path = Path(path)
+        manifest = path / MANIFEST
+        if not manifest.is_file():
+            raise UserError(f"{key_name}={path}: not an artifact (no {MANIFEST}); "
+                            f"expected a {stage} artifact folder like artifacts/{stage}/<key>")
+        found = json.loads(manifest.read_text()).get("stage")
+        if found != stage:
+            raise UserError(f"{key_name}={path}: a {found!r} artifact; expected a {stage} artifact")
+        return cls(stage, path.name, path)
 
 
 class ArtifactStore:

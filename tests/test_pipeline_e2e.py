@@ -15,6 +15,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import torch
+from safetensors.torch import load_file
 
 from tests.conftest import REPO, run_cli
 
@@ -41,7 +42,7 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
     assert set(summary["suites"]) == {"spatial", "object", "goal", "long"}
     assert all(0.0 <= s["success"] <= 1.0 and s["n"] == 10 for s in summary["suites"].values())
-    assert next((tmp_path / "artifacts" / "finetune").glob("*/model.pt")).is_file()
+    assert next((tmp_path / "artifacts" / "finetune").glob("*/model/model.safetensors")).is_file()
     lme_metrics = json.loads(next((tmp_path / "artifacts" / "lme").glob("*/manifest.json")).read_text())["metrics"]
     assert lme_metrics["holdout_structure_effect"] >= 0 and lme_metrics["holdout_motion_effect"] >= 0
     curve = pd.read_csv(next((tmp_path / "artifacts" / "finetune").glob("*/learning_curve.csv")))
@@ -119,7 +120,7 @@ def test_sigkill_during_pretrain_resumes_to_identical_weights(tmp_path: Path):
     assert "resuming from checkpoint at step" in resumed.stderr
     fresh = run_cli("train", *SMOKE, f"paths.root={tmp_path / 'fresh'}", "tracker=none", *long_pretrain, timeout=300)
     assert fresh.returncode == 0, fresh.stderr[-3000:]
-    a = torch.load(next((tmp_path / "killed").glob("artifacts/pretrain/*/model.pt")))
-    b = torch.load(next((tmp_path / "fresh").glob("artifacts/pretrain/*/model.pt")))
+    a = load_file(next((tmp_path / "killed").glob("artifacts/pretrain/*/model/model.safetensors")))
+    b = load_file(next((tmp_path / "fresh").glob("artifacts/pretrain/*/model/model.safetensors")))
     assert a.keys() == b.keys()
     assert all(torch.equal(a[k], b[k]) for k in a)

@@ -28,7 +28,7 @@ def bench_tokenize_command(overrides: list[str]) -> dict:
     from cowvla.data.samplers import action_chunks
     from cowvla.models.vq.model import VisualTokenizer
     from cowvla.stages.fast import chunks_at_every_step
-    from cowvla.stages.frames import load_split, to_tensor
+    from cowvla.data.frames import load_split, to_tensor
     from cowvla.stages.pipeline import run_pipeline
     from cowvla.stages.vq import model_config
     from cowvla.tokenizers.fast import FastTokenizer

@@ -11,7 +11,6 @@ to W&B in the sweep's group. ``--plan`` prints the runs and the artifacts they s
 
 from __future__ import annotations
 
-import itertools
 import json
 import sys
 from collections import Counter
@@ -23,32 +22,12 @@ from omegaconf import DictConfig, OmegaConf
 from cowvla.config.compose import compose, normalize_overrides, validate
 from cowvla.config.schema import register_schema
 from cowvla.errors import UserError
-from cowvla.paths import config_dir, sweep_names, sweeps_dir
-from cowvla.stages.pipeline import plan_keys, run_pipeline, store_for
+from cowvla.paths import config_dir, sweep_names
+from cowvla.stages.pipeline import plan_keys, run_pipeline
+from cowvla.stages.sweeps import load_sweep, results_table, run_configs, sweep_points
 from cowvla.tracking import start_run
 
 LAUNCHERS = ("serial", "joblib", "submitit_local", "slurm")
-
-
-def load_sweep(name: str) -> DictConfig:
-    path = sweeps_dir() / f"{name}.yaml"
-    if not path.is_file():
-        raise UserError(f"unknown sweep {name!r}: expected one of {', '.join(sweep_names())}")
-    spec = OmegaConf.load(path)
-    kinds = [k for k in ("points", "grid", "optuna") if k in spec]
-    if len(kinds) != 1:
-        raise UserError(f"{path}: needs exactly one of points, grid, optuna; found {kinds or 'none'}")
-    return spec
-
-
-def sweep_points(spec: DictConfig) -> list[list[str]]:
-    """The runs of a points/grid sweep, each a list of overrides."""
-    if "points" in spec:
-        return [list(p) for p in spec.points]
-    if "grid" in spec:
-        keys = list(spec.grid)
-        return [[f"{k}={v}" for k, v in zip(keys, values)] for values in itertools.product(*(spec.grid[k] for k in keys))]
-    return []
 
 
 def _split_args(args: list[str]) -> tuple[str, bool, bool, list[int] | None, list[str]]:
@@ -96,11 +75,6 @@ def _launcher(overrides: list[str]) -> tuple[str, list[str]]:
     if launcher not in LAUNCHERS and launcher != "basic":
         raise UserError(f"launcher={launcher}: expected one of {', '.join(LAUNCHERS)}")
     return ("serial" if launcher == "basic" else launcher), rest
-
-
-def run_configs(name: str, spec: DictConfig, overrides: list[str]) -> list[tuple[list[str], DictConfig]]:
-    base = [*spec.get("base", []), *overrides, f"experiment={name}"]
-    return [(point, compose([*base, *point])) for point in sweep_points(spec)]
 
 
 def print_plan(name: str, spec: DictConfig, overrides: list[str]) -> None:
@@ -154,21 +128,6 @@ def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher:
             raise UserError(f"sweep {name}: Hydra stopped (exit {exc.code}); see the messages above") from None
     finally:
         sys.argv = saved
-
-
-def results_table(name: str, spec: DictConfig, overrides: list[str]) -> pd.DataFrame:
-    """Long results (row keys, suite, successes, n) of every finished run of a points/grid sweep."""
-    rows = list(spec.get("rows", []))
-    records = []
-    for point, cfg in run_configs(name, spec, overrides):
-        artifact = store_for(cfg).get("eval", plan_keys(cfg)["eval"])
-        if artifact is None:
-            continue
-        summary = json.loads((artifact.path / "summary.json").read_text())
-        keys = {k: OmegaConf.select(cfg, k) for k in rows}
-        for suite, r in summary["suites"].items():
-            records.append({**keys, "suite": suite, "successes": r["successes"], "n": r["n"]})
-    return pd.DataFrame(records)
 
 
 def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:

@@ -12,21 +12,18 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import torch
 
+from cowvla.data.frames import to_tensor
 from cowvla.envs.tabletop import Observation, TaskSpec
 from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.generation import generate_action_chunks
 from cowvla.models.vla.sequences import build_action_prompt
 from cowvla.models.vq.model import VisualTokenizer
-from cowvla.stages.fast import TOKENIZER_DIR
-from cowvla.stages.frames import to_tensor
-from cowvla.stages.vla_common import TextIds, load_decoder
-from cowvla.stages.vq import load_tokenizer
 from cowvla.tokenizers.fast import FastTokenizer
+from cowvla.tokenizers.text import TextIds
 
 
 class VLAPolicy:
@@ -54,15 +51,6 @@ class VLAPolicy:
         # token spends; otherwise the cap bounds a runaway decode and relaxed decoding repairs.
         self.token_lengths = fast.token_lengths()
         self.max_chunk_tokens = self.fast.num_coefficients + (1 if self.token_lengths is not None else 8)
-
-    @classmethod
-    def from_artifact(cls, finetune_dir: Path, device: torch.device | str = "cpu", temperature: float = 0.0,
-                      seed: int = 0) -> "VLAPolicy":
-        """The policy of a ``finetune`` artifact (and the vq / fast / data artifacts it names)."""
-        decoder, meta = load_decoder(Path(finetune_dir), device)
-        return cls(decoder, load_tokenizer(Path(meta["vq_dir"]), device),
-                   FastTokenizer.load(Path(meta["fast_dir"]) / TOKENIZER_DIR), TextIds(Path(meta["data_dir"])),
-                   int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed)
 
     def reset(self, tasks: Sequence[TaskSpec]) -> None:
         self.instructions = [self.text(t.instruction) for t in tasks]

@@ -16,6 +16,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import Artifact, ArtifactStore
 
+# A stage that trains a model saves it with ``save_pretrained`` into this folder of its artifact;
+# the key of such a stage hashes MODEL_FILES too, so artifacts saved another way are not reused.
+MODEL_DIR = "model"
+MODEL_FILES = "model/{config.json,model.safetensors}"
+
 
 @dataclass
 class StageContext:

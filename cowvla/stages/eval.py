@@ -18,9 +18,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from cowvla.artifacts import MANIFEST
+from cowvla.artifacts import Artifact
 from cowvla.data.lerobot import LeRobotDataset
-from cowvla.errors import UserError
 from cowvla.evaluation import ExpertChunkPolicy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR
@@ -39,22 +38,16 @@ def inputs(cfg: DictConfig) -> list[str]:
     return needs
 
 
-def checkpoint_key(path: str) -> str:
-    manifest = Path(path) / MANIFEST
-    if not manifest.is_file():
-        raise UserError(f"eval.checkpoint={path}: not a finetune artifact (no {MANIFEST}); "
-                        "expected a directory like artifacts/finetune/<key>")
-    meta = json.loads(manifest.read_text())
-    if meta.get("stage") != "finetune":
-        raise UserError(f"eval.checkpoint={path}: a {meta.get('stage')!r} artifact; expected a finetune artifact")
-    return meta["key"]
+def checkpoint(cfg: DictConfig) -> Artifact:
+    """The finetune artifact ``eval.checkpoint`` names (wherever its store now lies)."""
+    return Artifact.at(cfg.eval.checkpoint, "finetune", "eval.checkpoint")
 
 
 def config_slice(cfg: DictConfig) -> dict:
     out = {"eval": plain(cfg.eval), "image_size": cfg.benchmark.image_size, "seed": cfg.seed}
     if cfg.eval.policy == "checkpoint" and cfg.eval.checkpoint is not None:
         out["eval"] = {**out["eval"], "checkpoint": None}  # the artifact's key, not its path, identifies it
-        out["checkpoint_key"] = checkpoint_key(cfg.eval.checkpoint)
+        out["checkpoint_key"] = checkpoint(cfg).key
     return out
 
 
@@ -70,10 +63,10 @@ def make_policy(ctx: StageContext):
     if ev.policy == "replay":
         demos = LeRobotDataset(ctx.input_path("data") / "demos")
         return ReplayPolicy([demos.episode(i) for i in range(demos.num_episodes)])
-    from cowvla.policy.vla_policy import VLAPolicy
+    from cowvla.stages.finetune import load_policy
 
-    directory = Path(ev.checkpoint) if ev.checkpoint is not None else ctx.input_path("finetune")
-    return VLAPolicy.from_artifact(directory, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed)
+    finetune = checkpoint(ctx.cfg) if ev.checkpoint is not None else ctx.inputs["finetune"]
+    return load_policy(finetune, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed)
 
 
 def build(ctx: StageContext, out: Path) -> dict:

@@ -17,19 +17,22 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from cowvla.artifacts import Artifact
+from cowvla.data.frames import SplitFrames, load_split
 from cowvla.data.samplers import KeyframeSampler
 from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
-from cowvla.stages.base import StageContext, plain
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
-from cowvla.stages.frames import SplitFrames, load_split
 from cowvla.stages.latents import LatentCache, node
 from cowvla.stages.vla_common import (
-    TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
+    VLA_META, VLATraining, batch_maker, build_decoder, layout_for, load_decoder, save_decoder, text_ids,
+    training_metrics,
 )
 from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.tokenizers.fast import FastTokenizer
+from cowvla.tokenizers.text import TextIds
 from cowvla.training.loop import train
 
 
@@ -60,6 +63,7 @@ def config_slice(cfg: DictConfig) -> dict:
         "lme_frames": cfg.lme.clip_len,
         "from_pretrain": from_pretrain(cfg),
         "seed": cfg.seed,
+        "files": MODEL_FILES,
     }
 
 
@@ -89,7 +93,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     demos = load_split(data_dir / "demos")
     tokens = load_tokens(ctx.input_path("vq"), "demos")
     chunk_ids = ChunkIds(ctx.input_path("fast"))
-    text = TextIds(data_dir)
+    text = text_ids(data_dir)
     starts = windows(cfg, demos)
 
     sequences = []
@@ -103,8 +107,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,
                           group_weights)
     if from_pretrain(cfg):
-        state = torch.load(ctx.input_path("pretrain") / "model.pt", map_location="cpu")
-        missing, unexpected = model.load_state_dict(state, strict=False)
+        missing, unexpected = model.load_weights(ctx.input_path("pretrain") / MODEL_DIR, strict=False)
         if unexpected or any(not k.startswith("latent_head") for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
     curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
@@ -113,9 +116,17 @@ def build(ctx: StageContext, out: Path) -> dict:
     if curve is not None:
         curve(ft.optim.steps, force=True)
     save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
-                              "use_query": ft.use_query, "fast_dir": str(ctx.input_path("fast")),
-                              "vq_dir": str(ctx.input_path("vq")), "data_dir": str(data_dir)})
+                              "use_query": ft.use_query})
     return training_metrics(sequences, model, result)
+
+
+def load_policy(finetune: Artifact, device: torch.device | str = "cpu", temperature: float = 0.0,
+                seed: int = 0) -> VLAPolicy:
+    """The closed-loop policy of a ``finetune`` artifact, with the tokenizers of its own inputs."""
+    decoder, meta = load_decoder(finetune.path, device)
+    return VLAPolicy(decoder, load_tokenizer(finetune.input("vq").path, device),
+                     FastTokenizer.load(finetune.input("fast").path / TOKENIZER_DIR), text_ids(finetune.input("data").path),
+                     int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed)
 
 
 def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:
@@ -134,5 +145,5 @@ def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:
     if from_pretrain(ctx.cfg):
         import json
 
-        return int(json.loads((ctx.input_path("pretrain") / "vla.json").read_text())["latent_dim"])
+        return int(json.loads((ctx.input_path("pretrain") / VLA_META).read_text())["latent_dim"])
     return 0

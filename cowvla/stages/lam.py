@@ -8,8 +8,6 @@ the split's frames; clips running past an episode end repeat its last frame) for
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +16,8 @@ from omegaconf import DictConfig
 from tqdm import tqdm
 
 from cowvla.models.lam import FRAMES, LAPA, LAPAConfig, VillaX, VillaXConfig, codebook_usage
-from cowvla.stages.base import StageContext, plain
-from cowvla.stages.frames import SplitFrames, load_split, to_tensor
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
+from cowvla.data.frames import SplitFrames, load_split, to_tensor
 from cowvla.training.loop import train
 
 ENCODE_BATCH = 128
@@ -27,7 +25,7 @@ MODELS = {"lapa": (LAPA, LAPAConfig), "villa_x": (VillaX, VillaXConfig)}
 
 
 def config_slice(cfg: DictConfig) -> dict:
-    return {"lam": plain(cfg.lam), "model": plain(cfg.model[cfg.lam.kind]), "seed": cfg.seed}
+    return {"lam": plain(cfg.lam), "model": plain(cfg.model[cfg.lam.kind]), "seed": cfg.seed, "files": MODEL_FILES}
 
 
 def clip_rows(split: SplitFrames, cfg: DictConfig, starts_flat: np.ndarray | None = None) -> np.ndarray:
@@ -72,8 +70,7 @@ def build(ctx: StageContext, out: Path) -> dict:
         ids.append(encode_ids(model, kind, _batch(video, rows[i : i + ENCODE_BATCH])[FRAMES].to(ctx.device)).cpu())
     ids = torch.cat(ids)
     np.save(out / "ids.npy", ids.numpy().astype(np.int32))
-    torch.save(model.state_dict(), out / "model.pt")
-    (out / "lam_config.json").write_text(json.dumps({"kind": kind, "config": asdict(model.config)}, indent=2))
+    model.save_pretrained(out / MODEL_DIR)
     usage = codebook_usage(ids, model.config.codebook_size)
     return {"codes_per_clip": int(ids.shape[1]), **{f"codebook_{k}": v for k, v in usage.items()},
             **{f"final/{k}": v for k, v in result.final_metrics.items()}}

@@ -23,7 +23,7 @@ from omegaconf import DictConfig
 from tqdm import tqdm
 
 from cowvla.stages.base import Stage, StageContext
-from cowvla.stages.frames import SplitFrames, load_split, to_tensor
+from cowvla.data.frames import SplitFrames, load_split, to_tensor
 from cowvla.stages.lme import load_extractor
 
 NAME = "latents"

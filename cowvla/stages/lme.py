@@ -2,14 +2,12 @@
 
 Trains on clips of ``lme.clip_len`` (f) consecutive frames of the robot ``video`` split. With
 ``lme.generic_steps > 0`` it first trains on the non-robot ``generic`` split and keeps that
-checkpoint too (``generic_model.pt``), then adapts on robot video: the two ends of the paper's
+checkpoint too (``generic_model/``), then adapts on robot video: the two ends of the paper's
 Table 5. The generic phase's training state lives in the scratch folder, outside the artifact. Reports PSNR/SSIM of reconstructions of held-out robot clips.
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -17,21 +15,24 @@ import torch
 from omegaconf import DictConfig
 
 from cowvla.artifacts import SCRATCH_DIR
+from cowvla.data.frames import SplitFrames, load_split, to_tensor
 from cowvla.metrics.image import psnr, ssim
 from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig
 from cowvla.models.lme.losses import VAELoss
 from cowvla.models.lme.vidtwin import LatentMotionExtractor
 from cowvla.models.lme.wan import WanVAE
-from cowvla.stages.base import StageContext, plain
-from cowvla.stages.frames import SplitFrames, load_split, to_tensor
+from cowvla.models.pretrained import load_pretrained
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.training.loop import Adversary, train
 
 CLIP = "clip"  # batch key: (B, 3, f, H, W) in [-1, 1]
+GENERIC_MODEL_DIR = "generic_model"  # the extractor after the generic-video phase
 
 
 def config_slice(cfg: DictConfig) -> dict:
     kind = cfg.lme.kind
-    return {"lme": plain(cfg.lme), "model": plain(cfg.model[kind]), "loss": plain(cfg.model.vae_loss), "seed": cfg.seed}
+    return {"lme": plain(cfg.lme), "model": plain(cfg.model[kind]), "loss": plain(cfg.model.vae_loss), "seed": cfg.seed,
+            "files": MODEL_FILES}
 
 
 def build_extractor(cfg: DictConfig) -> torch.nn.Module:
@@ -42,10 +43,8 @@ def build_extractor(cfg: DictConfig) -> torch.nn.Module:
 
 
 def load_extractor(artifact_dir: Path, device: torch.device | str = "cpu") -> torch.nn.Module:
-    meta = json.loads((artifact_dir / "lme_config.json").read_text())
-    model = WanVAE(WanConfig(**meta["config"])) if meta["kind"] == "wan" else LatentMotionExtractor(LMEConfig(**meta["config"]))
-    model.load_state_dict(torch.load(artifact_dir / "model.pt", map_location="cpu"))
-    return model.to(device).eval()
+    """The extractor of an ``lme`` artifact (either kind)."""
+    return load_pretrained(artifact_dir / MODEL_DIR, device)
 
 
 class VAETraining(torch.nn.Module):
@@ -105,7 +104,7 @@ def build(ctx: StageContext, out: Path) -> dict:
         generic_optim = {**plain(cfg.lme.optim), "steps": cfg.lme.generic_steps}
         _train_on(training, generic, clip_starts(generic, span), f, stride, DictConfig(generic_optim),
                   out / SCRATCH_DIR / "generic", ctx, "lme generic", cfg.lme.disc_lr)
-        torch.save(extractor.state_dict(), out / "generic_model.pt")
+        extractor.save_pretrained(out / GENERIC_MODEL_DIR)
     video = load_split(ctx.input_path("data") / "video")
     starts = clip_starts(video, span)
     rng = np.random.default_rng(cfg.seed)
@@ -130,9 +129,7 @@ def build(ctx: StageContext, out: Path) -> dict:
             metrics.update(holdout_structure_effect=effects["structure"], holdout_motion_effect=effects["motion"])
     metrics["train_samples_per_s"] = result.samples_per_s
     metrics["latent_dim"] = _latent_dim(cfg, extractor)
-    torch.save(extractor.state_dict(), out / "model.pt")
-    kind = cfg.lme.kind
-    (out / "lme_config.json").write_text(json.dumps({"kind": kind, "config": asdict(extractor.config)}, indent=2))
+    extractor.save_pretrained(out / MODEL_DIR)
     return metrics
 
 

@@ -14,13 +14,12 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig
 
+from cowvla.data.frames import SplitFrames, load_split
 from cowvla.models.vla.sequences import build_latent_action_pretrain, build_multiframe_pretrain, build_pretrain
-from cowvla.stages.base import StageContext, plain
-from cowvla.stages.frames import load_split
-from cowvla.stages.frames import SplitFrames
+from cowvla.stages.base import MODEL_FILES, StageContext, plain
 from cowvla.stages.latents import LatentCache, node
 from cowvla.stages.vla_common import (
-    TextIds, VLATraining, batch_maker, build_decoder, layout_for, save_decoder, training_metrics,
+    VLATraining, batch_maker, build_decoder, layout_for, save_decoder, text_ids, training_metrics,
 )
 from cowvla.stages.vq import load_tokens
 from cowvla.training.loop import train
@@ -46,6 +45,7 @@ def config_slice(cfg: DictConfig) -> dict:
         "layout": layout_for(cfg).to_dict(),
         "lme_frames": cfg.lme.clip_len,
         "seed": cfg.seed,
+        "files": MODEL_FILES,
     }
 
 
@@ -89,7 +89,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     data_dir = ctx.input_path("data")
     video = load_split(data_dir / "video")
     tokens = load_tokens(ctx.input_path("vq"), "video")
-    text = TextIds(data_dir)
+    text = text_ids(data_dir)
     span_len = span(cfg)
     starts = windows(cfg, video)
     flat = video.offsets[starts[:, 0]] + starts[:, 1]

@@ -7,7 +7,6 @@ pre-training does not depend on the FAST tokenizer's fit — an l_a sweep shares
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +17,12 @@ from cowvla.models.vla.config import VLAConfig
 from cowvla.models.vq.config import VQConfig
 from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.sequences import Sequence, collate
-from cowvla.stages.base import plain
-from cowvla.tokenizers.text import TextTokenizer
+from cowvla.stages.base import MODEL_DIR, plain
+from cowvla.stages.data import TEXT_TOKENIZER_DIR
+from cowvla.tokenizers.text import TextIds, TextTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
 
-TEXT_TOKENIZER_DIR = "text_tokenizer"
+VLA_META = "vla.json"
 
 
 def layout_for(cfg: DictConfig) -> VocabLayout:
@@ -43,30 +43,21 @@ def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_
     return VLADecoder(config, layout)
 
 
-def save_decoder(model: VLADecoder, out: Path, extra: dict | None = None) -> None:
-    torch.save(model.state_dict(), out / "model.pt")
-    meta = {"config": asdict(model.config), "layout": model.layout.to_dict(), **(extra or {})}
-    (out / "vla.json").write_text(json.dumps(meta, indent=2, default=str))
+def save_decoder(model: VLADecoder, out: Path, meta: dict) -> None:
+    """The decoder (``model/``) and what a later stage needs to know about its training (``vla.json``)."""
+    model.save_pretrained(out / MODEL_DIR)
+    (out / VLA_META).write_text(json.dumps(meta, indent=2))
 
 
 def load_decoder(artifact_dir: Path, device: torch.device | str = "cpu") -> tuple[VLADecoder, dict]:
-    meta = json.loads((artifact_dir / "vla.json").read_text())
-    model = VLADecoder(VLAConfig(**meta["config"]), VocabLayout.from_dict(meta["layout"]))
-    model.load_state_dict(torch.load(artifact_dir / "model.pt", map_location="cpu"))
-    return model.to(device).eval(), meta
+    """The decoder of a ``pretrain`` or ``finetune`` artifact, and its ``vla.json``."""
+    meta = json.loads((artifact_dir / VLA_META).read_text())
+    return VLADecoder.from_pretrained(artifact_dir / MODEL_DIR, device), meta
 
 
-class TextIds:
-    """Instruction → text-tokenizer ids, memoised (a split has few distinct instructions)."""
-
-    def __init__(self, data_dir: Path):
-        self.tokenizer = TextTokenizer.load(data_dir / TEXT_TOKENIZER_DIR)
-        self._cache: dict[str, list[int]] = {}
-
-    def __call__(self, instruction: str) -> list[int]:
-        if instruction not in self._cache:
-            self._cache[instruction] = self.tokenizer.encode(instruction)
-        return self._cache[instruction]
+def text_ids(data_dir: Path) -> TextIds:
+    """Instruction → ids with the instruction tokenizer of a ``data`` artifact."""
+    return TextIds(TextTokenizer.load(data_dir / TEXT_TOKENIZER_DIR))
 
 
 class VLATraining(torch.nn.Module):

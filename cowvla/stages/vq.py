@@ -1,14 +1,12 @@
 """Stage ``vq``: train the VQGAN-style visual tokenizer and cache the code ids of every frame.
 
-Outputs: ``model.pt`` + ``vq_config.json`` (the tokenizer), ``tokens/<split>.npy`` — ``(N, t)``
+Outputs: ``model/`` (the tokenizer, ``VisualTokenizer.save_pretrained``), ``tokens/<split>.npy`` — ``(N, t)``
 code ids for every frame of the ``video`` and ``demos`` splits in dataset order, so training
 stages read ids and never re-encode pixels.
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -16,12 +14,12 @@ import torch
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from cowvla.models.vq.config import VQConfig
+from cowvla.data.frames import load_split, to_tensor
 from cowvla.metrics.image import psnr
+from cowvla.models.vq.config import VQConfig
 from cowvla.models.vq.losses import codebook_usage
 from cowvla.models.vq.model import IMAGES, VisualTokenizer
-from cowvla.stages.base import StageContext, plain
-from cowvla.stages.frames import load_split, to_tensor
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.training.loop import train
 
 CACHED_SPLITS = ("video", "demos")
@@ -29,7 +27,7 @@ ENCODE_BATCH = 256
 
 
 def config_slice(cfg: DictConfig) -> dict:
-    return {"train": plain(cfg.tokenizer.vq), "model": plain(cfg.model.vq), "seed": cfg.seed}
+    return {"train": plain(cfg.tokenizer.vq), "model": plain(cfg.model.vq), "seed": cfg.seed, "files": MODEL_FILES}
 
 
 def model_config(cfg: DictConfig) -> VQConfig:
@@ -37,10 +35,8 @@ def model_config(cfg: DictConfig) -> VQConfig:
 
 
 def load_tokenizer(artifact_dir: Path, device: torch.device | str = "cpu") -> VisualTokenizer:
-    config = VQConfig(**json.loads((artifact_dir / "vq_config.json").read_text()))
-    model = VisualTokenizer(config)
-    model.load_state_dict(torch.load(artifact_dir / "model.pt", map_location="cpu"))
-    return model.to(device).eval()
+    """The visual tokenizer of a ``vq`` artifact."""
+    return VisualTokenizer.from_pretrained(artifact_dir / MODEL_DIR, device)
 
 
 def load_tokens(artifact_dir: Path, split: str) -> np.ndarray:
@@ -85,7 +81,6 @@ def build(ctx: StageContext, out: Path) -> dict:
     (out / "tokens").mkdir()
     for name, split in splits.items():
         np.save(out / "tokens" / f"{name}.npy", encode_frames(model, split.frames, ctx.device, f"vq encode {name}"))
-    torch.save(model.state_dict(), out / "model.pt")
-    (out / "vq_config.json").write_text(json.dumps(asdict(model.config), indent=2))
+    model.save_pretrained(out / MODEL_DIR)
     return metrics
 

@@ -83,3 +83,16 @@ class TextTokenizer:
 
     def __repr__(self) -> str:
         return f"TextTokenizer(vocab_size={self.vocab_size})"
+
+
+class TextIds:
+    """Instruction → text-tokenizer ids, memoised (a split has few distinct instructions)."""
+
+    def __init__(self, tokenizer: TextTokenizer):
+        self.tokenizer = tokenizer
+        self._cache: dict[str, list[int]] = {}
+
+    def __call__(self, instruction: str) -> list[int]:
+        if instruction not in self._cache:
+            self._cache[instruction] = self.tokenizer.encode(instruction)
+        return self._cache[instruction]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import re
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +20,9 @@ import torch
 from analysis.clips import evenly, most_moving_start, replay_arm_masks, spread_windows
 from analysis.commands import future_prompt
 from analysis.registry import ANALYSES
-from cowvla.commands.analyze import run as analyze_command
 from cowvla.artifacts import ArtifactStore, write_json_atomic
-from cowvla.commands.sweep import load_sweep, run_configs
+from cowvla.commands.analyze import run as analyze_command
+from cowvla.stages.sweeps import load_sweep, run_configs
 from cowvla.data.lerobot import LeRobotDataset, write_dataset
 from cowvla.envs.tabletop import collect_episodes, get_task
 from cowvla.errors import UserError
@@ -31,6 +30,7 @@ from cowvla.stages.data import split_seed
 from cowvla.models.lme.config import lme_config
 from cowvla.models.lme.vidtwin import LatentMotionExtractor
 from cowvla.models.vla.sequences import build_multiframe_pretrain, build_pretrain
+from cowvla.stages.base import MODEL_DIR
 from cowvla.stages.pipeline import plan_keys
 from cowvla.tokenizers.vocab import VocabLayout
 from tests.conftest import run_cli
@@ -128,11 +128,10 @@ def lme_store(tmp_path_factory) -> Path:
     def build_lme(work: Path) -> dict:
         torch.manual_seed(0)
         model = LatentMotionExtractor(lme_config("smoke", image_size=32, num_frames=8))
-        torch.save(model.state_dict(), work / "model.pt")
-        (work / "lme_config.json").write_text(json.dumps({"kind": "vidtwin", "config": asdict(model.config)}))
+        model.save_pretrained(work / MODEL_DIR)
         return {}
 
-    store.build("lme", "lme0", {"lme": {"clip_stride": 1}}, {"data": data.key}, build_lme)
+    store.build("lme", "lme0", {"lme": {"kind": "vidtwin", "clip_stride": 1}}, {"data": data.key}, build_lme)
     return root
 
 

@@ -42,7 +42,7 @@ def test_train_help_lists_the_ablations_on_disk():
         (["frobnicate"], "unknown subcommand 'frobnicate'"),
         (["runs", "--format", "xml"], "--format xml"),
         (["data", "info", "no_such_dataset"], "dataset directory does not exist"),
-        (["eval", "checkpoint=no_such_dir"], "not a finetune artifact"),
+        (["eval", "checkpoint=no_such_dir"], "eval.checkpoint=no_such_dir: not an artifact"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_leaves_nothing(tmp_path, args, expected):

@@ -10,6 +10,6 @@ def test_generic_phase_keeps_its_checkpoints_out_of_the_artifact(smoke_overrides
     cfg = compose([*smoke_overrides, "lme.generic_steps=3"])
     artifact = run_pipeline(cfg, target="lme", log=lambda line: None)["lme"].artifact
     files = artifact.manifest["files"]
-    assert "generic_model.pt" in files and "model.pt" in files
+    assert "generic_model/model.safetensors" in files and "model/model.safetensors" in files
     assert not [name for name in files if "checkpoint" in name], files
     assert not list(artifact.path.rglob("*checkpoint*"))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from cowvla.commands.sweep import load_sweep, run_configs, sweep_points
+from cowvla.stages.sweeps import load_sweep, run_configs, sweep_points
 from cowvla.paths import sweep_names
 from cowvla.stages.pipeline import plan_keys
 from tests.conftest import run_cli

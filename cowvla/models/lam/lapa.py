@@ -20,6 +20,7 @@ from torch import nn
 
 from cowvla.models.lam.base import FRAMES, LAMConfig, LAMOutput, LatentCode, LatentQuantizer, lam_losses
 from cowvla.models.lam.layers import FrameDecoder, PatchEmbed, Transformer, init_weights
+from cowvla.models.pretrained import Pretrained
 
 
 @dataclass
@@ -39,12 +40,14 @@ class LAPAConfig(LAMConfig):
     frame_gap: float = 0.6
 
 
-class LAPA(nn.Module):
+class LAPA(Pretrained, nn.Module):
     """Frame-pair latent-action model.
 
     Parameters:
         config: :class:`LAPAConfig`.
     """
+
+    config_class = LAPAConfig
 
     def __init__(self, config: LAPAConfig):
         super().__init__()

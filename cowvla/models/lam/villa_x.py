@@ -21,6 +21,7 @@ from torch import nn
 
 from cowvla.models.lam.base import FRAMES, LAMConfig, LAMOutput, LatentCode, LatentQuantizer, lam_losses
 from cowvla.models.lam.layers import FrameDecoder, PatchEmbed, Transformer, init_weights
+from cowvla.models.pretrained import Pretrained
 
 
 @dataclass
@@ -43,12 +44,14 @@ class VillaXConfig(LAMConfig):
             raise ValueError(f"max_frames={self.max_frames} must be >= 2 (one transition)")
 
 
-class VillaX(nn.Module):
+class VillaX(Pretrained, nn.Module):
     """Multi-frame latent-action model with causal temporal attention.
 
     Parameters:
         config: :class:`VillaXConfig`.
     """
+
+    config_class = VillaXConfig
 
     def __init__(self, config: VillaXConfig):
         super().__init__()

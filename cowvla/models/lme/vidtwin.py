@@ -43,6 +43,7 @@ from cowvla.models.lme.blocks import FrameConv, VideoDecoder, VideoEncoder
 from cowvla.models.lme.config import LMEConfig
 from cowvla.models.lme.distributions import DiagonalGaussian
 from cowvla.models.lme.qformer import QFormer
+from cowvla.models.pretrained import Pretrained
 
 
 def he_init(module: nn.Module) -> None:
@@ -182,12 +183,14 @@ class MotionBranch(nn.Module):
         return v_h + v_w  # (B, d_z, f, h, w)
 
 
-class LatentMotionExtractor(nn.Module):
+class LatentMotionExtractor(Pretrained, nn.Module):
     """The LME: ``encode`` / ``decode`` / part-wise decoding / cross-reconstruction.
 
     Parameters:
         config: an :class:`LMEConfig` (see ``lme_config`` for the presets).
     """
+
+    config_class = LMEConfig
 
     def __init__(self, config: LMEConfig):
         super().__init__()

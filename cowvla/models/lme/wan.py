@@ -2,7 +2,7 @@
 
 The VLA regresses the flattened Wan latent z instead of z_m. This wraps
 ``diffusers.AutoencoderKLWan``: built from a small :class:`WanConfig` for CPU runs, or loaded
-with :meth:`WanVAE.from_pretrained` from a local copy of the real weights.
+with :meth:`WanVAE.from_diffusers` from a local copy of the real weights.
 
 Wan's causal encoder takes the first frame alone and then chunks of four, so a clip must have
 1 + 4k frames; diffusers silently drops the frames of a trailing incomplete chunk (16 frames
@@ -23,6 +23,7 @@ from torch import nn
 
 from cowvla.models.lme.config import WanConfig
 from cowvla.models.lme.distributions import DiagonalGaussian
+from cowvla.models.pretrained import Pretrained
 
 
 @dataclass
@@ -64,14 +65,16 @@ def _build_vae(config: WanConfig) -> AutoencoderKLWan:
     )
 
 
-class WanVAE(nn.Module):
+class WanVAE(Pretrained, nn.Module):
     """``encode`` (clip -> latent), ``z`` (latent -> flat (B, D)), ``decode``, ``forward``.
 
     Parameters:
         config: a :class:`WanConfig` (see ``wan_config`` for presets).
-        vae: an already built ``AutoencoderKLWan`` matching ``config`` (``from_pretrained``);
+        vae: an already built ``AutoencoderKLWan`` matching ``config`` (``from_diffusers``);
             ``None`` builds a randomly initialised one from ``config``.
     """
+
+    config_class = WanConfig
 
     def __init__(self, config: WanConfig, vae: AutoencoderKLWan | None = None):
         super().__init__()
@@ -79,8 +82,8 @@ class WanVAE(nn.Module):
         self.vae = vae if vae is not None else _build_vae(config)
 
     @classmethod
-    def from_pretrained(cls, path: str | Path, image_size: int, num_frames: int, subfolder: str | None = None,
-                        sample_posterior: bool = True) -> "WanVAE":
+    def from_diffusers(cls, path: str | Path, image_size: int, num_frames: int, subfolder: str | None = None,
+                       sample_posterior: bool = True) -> "WanVAE":
         """Load real weights from a local diffusers folder (e.g. ``Wan2.1-T2V-1.3B-Diffusers/vae``)."""
         vae = AutoencoderKLWan.from_pretrained(path, subfolder=subfolder, local_files_only=True)
         c = vae.config

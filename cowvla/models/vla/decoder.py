@@ -28,6 +28,7 @@ import torch.nn.functional as F
 from torch import nn
 from transformers import AutoModelForCausalLM, LlamaConfig, Qwen2Config, PreTrainedModel
 
+from cowvla.models.pretrained import Pretrained
 from cowvla.models.vla.config import LOSS_GROUPS, BackboneConfig, VLAConfig
 from cowvla.tokenizers.vocab import VocabLayout
 
@@ -115,7 +116,7 @@ def _embedding_tables(lm: PreTrainedModel) -> list[nn.Module]:
     return [lm.get_input_embeddings(), lm.get_output_embeddings()]
 
 
-class VLADecoder(nn.Module):
+class VLADecoder(Pretrained, nn.Module):
     """Causal LM + motion query Q + latent head.
 
     Parameters:
@@ -128,6 +129,15 @@ class VLADecoder(nn.Module):
     ``loss_groups (B, L) long`` (index into ``LOSS_GROUPS``), and, when ``latent_weight > 0``
     and a row holds Q, ``latent_target (B, D) float`` with ``latent_mask (B,) bool``.
     """
+
+    config_class = VLAConfig
+
+    def pretrained_extra(self) -> dict:
+        return {"layout": self.layout.to_dict()}
+
+    @classmethod
+    def from_saved(cls, saved: dict) -> "VLADecoder":
+        return cls(VLAConfig(**saved["config"]), VocabLayout.from_dict(saved["layout"]))
 
     def __init__(self, config: VLAConfig, layout: VocabLayout):
         super().__init__()

@@ -18,6 +18,7 @@ from torch import nn
 from cowvla.models.vq.config import VQConfig
 from cowvla.metrics.image import psnr
 from cowvla.models.vq.losses import codebook_usage, quantisation_losses, reconstruction_loss
+from cowvla.models.pretrained import Pretrained
 
 IMAGES = "images"  # batch key: (B, 3, H, W) float in [-1, 1]
 
@@ -39,8 +40,10 @@ class VQOutput:
     commitment_loss: torch.Tensor
 
 
-class VisualTokenizer(nn.Module):
+class VisualTokenizer(Pretrained, nn.Module):
     """Frame ⇄ code-id tokenizer around ``diffusers.VQModel``; see ``VQConfig`` for parameters."""
+
+    config_class = VQConfig
 
     def __init__(self, config: VQConfig):
         super().__init__()

@@ -1,4 +1,4 @@
-"""WanVAE: 1+4k frame check, latent shapes, loss interface, local from_pretrained."""
+"""WanVAE: 1+4k frame check, latent shapes, loss interface, local from_diffusers."""
 
 from __future__ import annotations
 
@@ -61,9 +61,9 @@ def test_loss_interface_with_gan(wan, make_clips):
     assert torch.isfinite(d_loss)
 
 
-def test_from_pretrained_loads_a_local_folder(wan, make_clips, tmp_path):
+def test_from_diffusers_loads_a_local_folder(wan, make_clips, tmp_path):
     wan.vae.save_pretrained(tmp_path / "vae")
-    loaded = WanVAE.from_pretrained(tmp_path / "vae", image_size=32, num_frames=5).eval()
+    loaded = WanVAE.from_diffusers(tmp_path / "vae", image_size=32, num_frames=5).eval()
     assert loaded.config == wan.config
     clips = make_clips(1, 5)
     with torch.no_grad():
