@@ -16,6 +16,7 @@ import torch
 from tqdm import tqdm
 
 from cowvla.data.lerobot import LeRobotDataset
+from cowvla.data.samplers import frame_rows
 
 
 class SplitFrames:
@@ -42,6 +43,10 @@ class SplitFrames:
     @property
     def lengths(self) -> np.ndarray:
         return np.diff(self.offsets)
+
+    def rows(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """``(M, K)`` flat frame indices of ``steps`` after each (episode, t), clamped at the episode end."""
+        return frame_rows(self.lengths, starts, steps)
 
 
 def load_split(root: Path, progress: bool = True) -> SplitFrames:

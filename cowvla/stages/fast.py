@@ -1,8 +1,8 @@
 """Stage ``fast``: fit the FAST action tokenizer on the demos' chunks and cache every chunk's ids.
 
 The chunk length is the fine-tuning ``l_a``. The cache holds the ids of the chunk starting at
-every step of every demo (steps past the episode end repeat its last action, as the keyframe
-sampler does), as a ragged array: ``ids.npy`` (flat) + ``offsets.npy`` (one per frame + 1).
+every step of every demo (steps past the episode end repeat its last action, as in the
+co-fine-tuning windows), as a ragged array: ``ids.npy`` (flat) + ``offsets.npy`` (one per frame + 1).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from cowvla.data.lerobot import LeRobotDataset
-from cowvla.data.samplers import action_chunks
+from cowvla.data.samplers import action_chunks, frame_rows, window_starts
 from cowvla.stages.base import StageContext, plain
 from cowvla.tokenizers.fast import FastTokenizer
 
@@ -37,12 +37,9 @@ class ChunkIds:
 
 def chunks_at_every_step(dataset: LeRobotDataset, chunk_len: int) -> np.ndarray:
     """``(total_frames, l_a, A)``: the chunk starting at each step, the last action repeated past the end."""
-    out = []
-    for e, length in enumerate(dataset.episode_lengths):
-        actions = dataset.actions(e)
-        steps = np.minimum(np.arange(length)[:, None] + np.arange(chunk_len)[None], length - 1)
-        out.append(actions[steps])
-    return np.concatenate(out).astype(np.float32)
+    lengths = dataset.episode_lengths
+    actions = np.concatenate([dataset.actions(e) for e in range(len(lengths))])
+    return actions[frame_rows(lengths, window_starts(lengths, lengths - 1), np.arange(chunk_len))].astype(np.float32)
 
 
 def build(ctx: StageContext, out: Path) -> dict:

@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact
 from cowvla.data.frames import SplitFrames, load_split
-from cowvla.data.samplers import KeyframeSampler
+from cowvla.data.samplers import keyframe_windows
 from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
@@ -82,8 +82,7 @@ def window_geometry(cfg: DictConfig) -> dict:
 def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
     """``(M, 2)`` (episode, t) of every training window: N keyframes l_a steps apart."""
     ft = cfg.finetune
-    sampler = KeyframeSampler(split.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
-    return np.asarray(sampler.windows, dtype=np.int64)
+    return keyframe_windows(split.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
 
 
 def build(ctx: StageContext, out: Path) -> dict:
@@ -97,11 +96,10 @@ def build(ctx: StageContext, out: Path) -> dict:
     starts = windows(cfg, demos)
 
     sequences = []
-    for episode, t in starts:
-        steps = np.minimum(t + np.arange(ft.n_keyframes) * ft.chunk_len, demos.lengths[episode] - 1)
-        flat = demos.offsets[episode] + steps
-        sequences.append(build_finetune(text(demos.dataset.instructions[episode]), [tokens[i] for i in flat],
-                                        [chunk_ids[i] for i in flat], layout, use_query=ft.use_query))
+    keyframes = demos.rows(starts, np.arange(ft.n_keyframes) * ft.chunk_len)  # (M, N)
+    for episode, rows in zip(starts[:, 0], keyframes):
+        sequences.append(build_finetune(text(demos.dataset.instructions[episode]), [tokens[i] for i in rows],
+                                        [chunk_ids[i] for i in rows], layout, use_query=ft.use_query))
     latents = LatentCache.load(ctx.input_path("latents")).latents if uses_latent(cfg) else None
     group_weights = {"action": 1.0, "visual_first": ft.lambda2, "visual_future": ft.lambda2}
     model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,

@@ -18,6 +18,7 @@ from tqdm import tqdm
 from cowvla.models.lam import FRAMES, LAPA, LAPAConfig, VillaX, VillaXConfig, codebook_usage
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.data.frames import SplitFrames, load_split, to_tensor
+from cowvla.data.samplers import window_starts
 from cowvla.training.loop import train
 
 ENCODE_BATCH = 128
@@ -28,14 +29,10 @@ def config_slice(cfg: DictConfig) -> dict:
     return {"lam": plain(cfg.lam), "model": plain(cfg.model[cfg.lam.kind]), "seed": cfg.seed, "files": MODEL_FILES}
 
 
-def clip_rows(split: SplitFrames, cfg: DictConfig, starts_flat: np.ndarray | None = None) -> np.ndarray:
-    """``(M, clip_frames)`` flat frame indices of the clip from every step (or the given flat steps)."""
-    steps = np.arange(cfg.lam.clip_frames) * cfg.lam.frame_gap
-    episode = np.repeat(np.arange(len(split.lengths)), split.lengths) if starts_flat is None else \
-        np.searchsorted(split.offsets, starts_flat, side="right") - 1
-    flat = np.arange(split.offsets[-1]) if starts_flat is None else starts_flat
-    last = split.offsets[episode + 1] - 1
-    return np.minimum(flat[:, None] + steps[None], last[:, None])
+def clip_rows(split: SplitFrames, cfg: DictConfig) -> np.ndarray:
+    """``(N, clip_frames)`` flat frame indices of the clip from every step of the split."""
+    every_step = window_starts(split.lengths, split.lengths - 1)
+    return split.rows(every_step, np.arange(cfg.lam.clip_frames) * cfg.lam.frame_gap)
 
 
 def _batch(split: SplitFrames, rows: np.ndarray) -> dict:
@@ -50,10 +47,9 @@ def encode_ids(model, kind: str, frames: torch.Tensor) -> torch.Tensor:
     return model.encode_ids(frames.movedim(1, 2)).flatten(1)
 
 
-def load_lam_ids(artifact_dir: Path, starts: np.ndarray, split: SplitFrames) -> np.ndarray:
-    """The cached ids of the clips starting at ``starts`` ``(M, 2)`` (episode, t)."""
-    ids = np.load(artifact_dir / "ids.npy")
-    return ids[split.offsets[starts[:, 0]] + starts[:, 1]]
+def load_lam_ids(artifact_dir: Path, rows: np.ndarray) -> np.ndarray:
+    """The cached ids of the clips starting at flat frame ``rows`` of the video split."""
+    return np.load(artifact_dir / "ids.npy")[rows]
 
 
 def build(ctx: StageContext, out: Path) -> dict:

@@ -49,11 +49,7 @@ def window_rows(split: SplitFrames, starts: np.ndarray, span: int, n_frames: int
 
     ``starts`` is ``(M, 2)`` of (episode, t); steps past the episode end repeat its last frame.
     """
-    steps = np.rint(np.linspace(0, span - 1, n_frames)).astype(np.int64)
-    episode, t = starts[:, 0], starts[:, 1]
-    length = split.lengths[episode]
-    local = np.minimum(t[:, None] + steps[None], length[:, None] - 1)
-    return split.offsets[episode][:, None] + local
+    return split.rows(starts, np.rint(np.linspace(0, span - 1, n_frames)).astype(np.int64))
 
 
 @torch.no_grad()

@@ -16,6 +16,7 @@ from omegaconf import DictConfig
 
 from cowvla.artifacts import SCRATCH_DIR
 from cowvla.data.frames import SplitFrames, load_split, to_tensor
+from cowvla.data.samplers import window_starts
 from cowvla.metrics.image import psnr, ssim
 from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig
 from cowvla.models.lme.losses import VAELoss
@@ -73,17 +74,16 @@ class VAETraining(torch.nn.Module):
 
 
 def clip_starts(split: SplitFrames, span: int) -> np.ndarray:
-    """Flat start indices of every window of ``span`` consecutive frames inside one episode."""
-    starts = [split.offsets[e] + np.arange(length - span + 1) for e, length in enumerate(split.lengths) if length >= span]
-    return np.concatenate(starts) if starts else np.zeros(0, dtype=np.int64)
+    """``(M, 2)`` (episode, t) of every window of ``span`` consecutive frames inside one episode."""
+    return window_starts(split.lengths, split.lengths - span)
 
 
 def _train_on(training: VAETraining, split: SplitFrames, starts: np.ndarray, f: int, stride: int, optim,
               work: Path, ctx: StageContext, desc: str, disc_lr: float):
-    offsets = np.arange(f) * stride
+    steps = np.arange(f) * stride
 
     def make_batch(idx):
-        rows = starts[idx][:, None] + offsets[None]  # (B, f) flat frame indices
+        rows = split.rows(starts[idx], steps)  # (B, f) flat frame indices
         return {CLIP: to_tensor(split.frames[rows]).movedim(1, 2)}  # (B, f, 3, H, W) -> (B, 3, f, H, W)
 
     adversary = (Adversary(training.loss.discriminator, training.discriminator_losses, disc_lr)
@@ -109,15 +109,14 @@ def build(ctx: StageContext, out: Path) -> dict:
     starts = clip_starts(video, span)
     rng = np.random.default_rng(cfg.seed)
     holdout_episodes = set(rng.choice(video.dataset.num_episodes, size=min(8, video.dataset.num_episodes), replace=False).tolist())
-    episode_of = np.searchsorted(video.offsets, starts, side="right") - 1
-    is_holdout = np.isin(episode_of, list(holdout_episodes))
+    is_holdout = np.isin(starts[:, 0], list(holdout_episodes))
     train_starts, held_starts = starts[~is_holdout], starts[is_holdout]
     if len(train_starts) == 0:
         train_starts = starts
     result = _train_on(training, video, train_starts, f, stride, cfg.lme.optim, out, ctx, "lme", cfg.lme.disc_lr)
     extractor.eval()
     held = rng.choice(held_starts if len(held_starts) else starts, size=cfg.lme.holdout_clips)
-    rows = held[:, None] + np.arange(f)[None] * stride
+    rows = video.rows(held, np.arange(f) * stride)
     with torch.no_grad():
         clip = to_tensor(video.frames[rows]).movedim(1, 2).to(ctx.device)
         recon = extractor(clip).recon.clamp(-1, 1)

@@ -1,6 +1,6 @@
 """Stage ``pretrain``: teach the decoder to think in latent motion (paper §3.3).
 
-Layouts (``pretrain.layout``), all over the action-free ``video`` split:
+Layouts (``pretrain.layout``, the `LAYOUTS` registry), all over the action-free ``video`` split:
 - ``latent``: ``[T, v1, Q, vf]`` — the query regresses the extractor's latent of the clip
   (z_m, z_s or Wan z; ``pretrain.target``) and CE is taken on v1 / vf (``use_v1``/``use_vf``);
 - ``multiframe``: world-model baselines without Q, ``[T, v1, …, vK]`` (UniVLA 6 frames, CoT-VLA 2);
@@ -9,19 +9,24 @@ Layouts (``pretrain.layout``), all over the action-free ``video`` split:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from omegaconf import DictConfig
 
 from cowvla.data.frames import SplitFrames, load_split
-from cowvla.models.vla.sequences import build_latent_action_pretrain, build_multiframe_pretrain, build_pretrain
+from cowvla.data.samplers import window_starts
+from cowvla.models.vla.sequences import Sequence, build_latent_action_pretrain, build_multiframe_pretrain, build_pretrain
 from cowvla.stages.base import MODEL_FILES, StageContext, plain
+from cowvla.stages.lam import load_lam_ids
 from cowvla.stages.latents import LatentCache, node
 from cowvla.stages.vla_common import (
     VLATraining, batch_maker, build_decoder, layout_for, save_decoder, text_ids, training_metrics,
 )
 from cowvla.stages.vq import load_tokens
+from cowvla.tokenizers.vocab import VocabLayout
 from cowvla.training.loop import train
 
 
@@ -33,8 +38,8 @@ def inputs(cfg: DictConfig) -> list[str]:
     names = ["data", "vq"]
     if uses_latent(cfg):
         names.append(node("pretrain"))
-    if cfg.pretrain.layout == "latent_action":
-        names.append("lam")
+    if LAYOUTS[cfg.pretrain.layout].needs:
+        names.append(LAYOUTS[cfg.pretrain.layout].needs)
     return names
 
 
@@ -49,15 +54,53 @@ def config_slice(cfg: DictConfig) -> dict:
     }
 
 
+@dataclass(frozen=True)
+class Layout:
+    """One pre-training layout.
+
+    Parameters:
+        span: steps from the first to the last frame a sample looks at, plus one.
+        sequences: ``(ctx, layout, video, starts, tokens, prompts) -> [Sequence]``, one per start.
+        needs: the upstream stage it reads besides data and vq, if any.
+    """
+
+    span: Callable[[DictConfig], int]
+    sequences: Callable[..., list[Sequence]]
+    needs: str | None = None
+
+
+def _latent(ctx: StageContext, layout: VocabLayout, video: SplitFrames, starts: np.ndarray, tokens, prompts) -> list:
+    cfg = ctx.cfg
+    rows = video.rows(starts, np.array([0, span(cfg) - 1]))  # (M, 2): v1, vf
+    return [build_pretrain(p, tokens[first], tokens[last] if cfg.pretrain.use_vf else None, layout,
+                           use_query=uses_latent(cfg))
+            for p, (first, last) in zip(prompts, rows)]
+
+
+def _multiframe(ctx: StageContext, layout: VocabLayout, video: SplitFrames, starts: np.ndarray, tokens, prompts) -> list:
+    pre = ctx.cfg.pretrain
+    rows = video.rows(starts, np.arange(pre.n_frames) * pre.frame_gap)  # (M, K)
+    return [build_multiframe_pretrain(p, [tokens[i] for i in r], layout) for p, r in zip(prompts, rows)]
+
+
+def _latent_action(ctx: StageContext, layout: VocabLayout, video: SplitFrames, starts: np.ndarray, tokens,
+                   prompts) -> list:
+    first = video.rows(starts, np.array([0]))[:, 0]
+    codes = load_lam_ids(ctx.input_path("lam"), first)
+    return [build_latent_action_pretrain(p, tokens[i], c, layout) for p, i, c in zip(prompts, first, codes)]
+
+
+LAYOUTS: dict[str, Layout] = {
+    "latent": Layout(lambda cfg: cfg.pretrain.clip_len, _latent),
+    "multiframe": Layout(lambda cfg: (cfg.pretrain.n_frames - 1) * cfg.pretrain.frame_gap + 1, _multiframe),
+    "latent_action": Layout(lambda cfg: (cfg.lam.clip_frames - 1) * cfg.lam.frame_gap + 1, _latent_action,
+                            needs="lam"),
+}
+
+
 def span(cfg: DictConfig) -> int:
     """Steps from the first to the last frame a pre-training sample looks at, plus one."""
-    pre = cfg.pretrain
-    if pre.layout == "multiframe":
-        return (pre.n_frames - 1) * pre.frame_gap + 1
-    if pre.layout == "latent_action":
-        lam = cfg.lam
-        return (lam.clip_frames - 1) * lam.frame_gap + 1
-    return pre.clip_len
+    return LAYOUTS[cfg.pretrain.layout].span(cfg)
 
 
 LATENT_SPLIT = "video"
@@ -73,14 +116,7 @@ def window_geometry(cfg: DictConfig) -> dict:
 
 def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
     """``(M, 2)`` (episode, t) of every pre-training sample."""
-    return sample_starts(split.lengths, span(cfg), cfg.pretrain.window_stride)
-
-
-def sample_starts(lengths: np.ndarray, span_len: int, stride: int) -> np.ndarray:
-    """``(M, 2)`` (episode, t) for every window wholly inside an episode, ``t`` every ``stride``."""
-    rows = [np.stack([np.full(len(ts), e), ts], 1) for e, n in enumerate(lengths)
-            if len(ts := np.arange(0, n - span_len + 1, stride))]
-    return np.concatenate(rows).astype(np.int64)
+    return window_starts(split.lengths, split.lengths - span(cfg), cfg.pretrain.window_stride)
 
 
 def build(ctx: StageContext, out: Path) -> dict:
@@ -90,33 +126,10 @@ def build(ctx: StageContext, out: Path) -> dict:
     video = load_split(data_dir / "video")
     tokens = load_tokens(ctx.input_path("vq"), "video")
     text = text_ids(data_dir)
-    span_len = span(cfg)
     starts = windows(cfg, video)
-    flat = video.offsets[starts[:, 0]] + starts[:, 1]
-    instructions = [video.dataset.instructions[e] for e in starts[:, 0]]
-
-    latents = None
-    if uses_latent(cfg):
-        latents = LatentCache.load(ctx.input_path("latents")).latents
-    if pre.layout == "latent":
-        sequences = [
-            build_pretrain(text(ins), tokens[i], tokens[i + span_len - 1] if pre.use_vf else None, layout,
-                           use_query=uses_latent(cfg))
-            for ins, i in zip(instructions, flat)
-        ]
-    elif pre.layout == "multiframe":
-        sequences = [
-            build_multiframe_pretrain(text(ins), [tokens[i + k * pre.frame_gap] for k in range(pre.n_frames)], layout)
-            for ins, i in zip(instructions, flat)
-        ]
-    else:
-        from cowvla.stages.lam import load_lam_ids
-
-        codes = load_lam_ids(ctx.input_path("lam"), starts, video)
-        sequences = [
-            build_latent_action_pretrain(text(ins), tokens[i], c, layout)
-            for ins, i, c in zip(instructions, flat, codes)
-        ]
+    prompts = [text(video.dataset.instructions[e]) for e in starts[:, 0]]
+    latents = LatentCache.load(ctx.input_path("latents")).latents if uses_latent(cfg) else None
+    sequences = LAYOUTS[pre.layout].sequences(ctx, layout, video, starts, tokens, prompts)
     group_weights = {"visual_first": float(pre.use_v1), "visual_future": float(pre.use_vf or pre.layout == "multiframe"),
                      "latent_action": 1.0}
     model = build_decoder(cfg, layout, latents.shape[1] if latents is not None else 0,
