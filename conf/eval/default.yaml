@@ -1,5 +1,5 @@
 # Closed-loop evaluation on the fixed initial states of every suite.
-policy: checkpoint    # checkpoint | scripted | expert_chunks | random | replay
+policy: checkpoint    # see `cowvla eval --help` (cowvla.stages.eval.POLICIES)
 checkpoint: null      # a finetune artifact dir; null -> the one this run built
 episodes_per_task: 20
 batch_size: 100

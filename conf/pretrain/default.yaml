@@ -1,7 +1,7 @@
 # VLA pre-training, paper §3.3: [T, v1, Q, vf], loss ||z_hat - z_m||^2 + CE(v1) + CE(vf).
 enabled: true
-layout: latent        # latent | multiframe | latent_action
-target: motion        # motion | structure | wan | none
+layout: latent        # cowvla.stages.pretrain.LAYOUTS
+target: motion        # cowvla.stages.latents.TARGETS, or none
 use_v1: true
 use_vf: true
 latent_weight: 1.0

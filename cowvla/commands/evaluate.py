@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from cowvla.config.compose import compose
+from cowvla.stages.eval import POLICIES
 from cowvla.stages.pipeline import run_pipeline
 
 SHORTHANDS = {"policy": "eval.policy", "checkpoint": "eval.checkpoint"}
@@ -21,7 +22,7 @@ def expand_shorthands(overrides: list[str]) -> list[str]:
 
 def usage() -> str:
     return (
-        "usage: cowvla eval [policy=checkpoint|scripted|expert_chunks|random|replay] [checkpoint=DIR] [OVERRIDES ...]\n\n"
+        f"usage: cowvla eval [policy={'|'.join(POLICIES)}] [checkpoint=DIR] [OVERRIDES ...]\n\n"
         "Score a policy on the fixed initial states of every suite (Wilson 95% intervals).\n"
         "checkpoint=DIR takes a finetune artifact directory; without it, the variant's own chain is built."
     )

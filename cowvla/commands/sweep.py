@@ -24,6 +24,7 @@ from cowvla.config.schema import register_schema
 from cowvla.errors import UserError
 from cowvla.paths import config_dir, sweep_names
 from cowvla.stages.pipeline import plan_keys, run_pipeline
+from cowvla.stages.registry import check_choices
 from cowvla.stages.sweeps import load_sweep, results_table, run_configs, sweep_points
 from cowvla.tracking import start_run
 
@@ -168,6 +169,7 @@ def run(args: list[str]) -> int:
     if not multirun:
         raise UserError(f"sweep {name}: add -m to run it, or --plan to list its runs")
     cfg = compose([*spec.get("base", []), *overrides])  # fails fast on bad overrides, before Hydra starts
+    check_choices(cfg)
     _hydra_multirun(name, spec, overrides, launcher, Path(cfg.paths.root))
     if "optuna" not in spec:
         write_results(name, spec, overrides)

@@ -92,7 +92,11 @@ def _explain(exc: BaseException, overrides: Sequence[str]) -> str:
 
 
 def validate(cfg: DictConfig) -> None:
-    """Cross-field and range checks that a type schema cannot express."""
+    """Cross-field and range checks that a type schema cannot express.
+
+    Values that pick an implementation (layouts, targets, extractors, policies) are checked by
+    the registries that dispatch on them (`cowvla.stages.registry.check_choices`).
+    """
     bench, ft, pre = cfg.benchmark, cfg.finetune, cfg.pretrain
     _check(ft.lambda1 >= 0, f"finetune.lambda1={ft.lambda1}: must be >= 0")
     _check(ft.lambda2 >= 0, f"finetune.lambda2={ft.lambda2}: must be >= 0")
@@ -111,11 +115,6 @@ def validate(cfg: DictConfig) -> None:
         _check(name in SUITE_NAMES, f"eval.suites: unknown suite {name!r}; expected some of {list(SUITE_NAMES)}")
     _check(bench.image_size in (32, 48, 64, 96, 128, 160, 192, 224, 256),
            f"benchmark.image_size={bench.image_size}: the renderer makes 32..256 in steps of 32 (and 48)")
-    _choice("pretrain.layout", pre.layout, ("latent", "multiframe", "latent_action"))
-    _choice("pretrain.target", pre.target, ("motion", "structure", "wan", "none"))
-    _choice("lme.kind", cfg.lme.kind, ("vidtwin", "wan"))
-    _choice("lam.kind", cfg.lam.kind, ("none", "lapa", "villa_x"))
-    _choice("eval.policy", cfg.eval.policy, ("checkpoint", "scripted", "expert_chunks", "random", "replay"))
     _choice("eval.initial_states", cfg.eval.initial_states, ("eval", "demos"))
     if cfg.eval.initial_states == "demos":
         _check(cfg.eval.episodes_per_task <= bench.demos_per_task,

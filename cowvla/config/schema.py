@@ -77,7 +77,7 @@ class TokenizerConf:
 class LMEConf:
     """Latent motion extractor training (stage ``lme``)."""
 
-    kind: str = "vidtwin"  # vidtwin | wan
+    kind: str = "vidtwin"  # a key of cowvla.stages.lme.EXTRACTORS
     clip_len: int = 16  # f, frames per clip
     clip_stride: int = 1
     generic_steps: int = 0  # >0: train on the generic split first, then adapt on robot video
@@ -90,7 +90,7 @@ class LMEConf:
 class LAMConf:
     """Latent-action model training (stage ``lam``; LAPA / villa-X style baselines)."""
 
-    kind: str = "none"  # none | lapa | villa_x
+    kind: str = "none"  # "none" or a key of cowvla.stages.lam.MODELS
     optim: OptimConf = field(default_factory=lambda: OptimConf(steps=300, lr=1e-3, weight_decay=0.0))
     frame_gap: int = 6  # LAPA pairs ~0.6 s apart at 10 fps
     clip_frames: int = 4  # villa-X transitions per clip
@@ -101,8 +101,8 @@ class PretrainConf:
     """VLA pre-training (stage ``pretrain``), paper §3.3: ``[T, v1, Q, vf]``."""
 
     enabled: bool = True
-    layout: str = "latent"  # latent | multiframe | latent_action
-    target: str = "motion"  # motion | structure | wan | none (what the query regresses)
+    layout: str = "latent"  # a key of cowvla.stages.pretrain.LAYOUTS
+    target: str = "motion"  # what the query regresses: a key of cowvla.stages.latents.TARGETS, or "none"
     use_v1: bool = True  # CE on v1 tokens
     use_vf: bool = True  # CE on vf tokens ("motion & cot"); False is the "motion" variant
     latent_weight: float = 1.0
@@ -131,7 +131,7 @@ class FinetuneConf:
 
 @dataclass
 class EvalConf:
-    policy: str = "checkpoint"  # checkpoint | scripted | expert_chunks | random | replay
+    policy: str = "checkpoint"  # a key of cowvla.stages.eval.POLICIES
     checkpoint: Optional[str] = None
     episodes_per_task: int = 20
     batch_size: int = 100

@@ -48,6 +48,8 @@ class Stage:
         config_slice: the part of the config that changes the output (hashed into the key).
         build: fills the work directory and returns the artifact's metrics.
         enabled: whether the configured variant uses this stage at all.
+        feeds_next: when built, the next node goes on with this node's random stream instead
+            of starting from the seed (a cache built for its consumer, as if inside its run).
     """
 
     name: str
@@ -55,6 +57,7 @@ class Stage:
     config_slice: Callable[[DictConfig], dict]
     build: Callable[[StageContext, Path], dict]
     enabled: Callable[[DictConfig], bool] = lambda cfg: True
+    feeds_next: bool = False
 
 
 def plain(node: Any) -> Any:

@@ -1,6 +1,6 @@
 """Stage ``eval``: closed-loop success on the fixed initial states of every suite.
 
-Policies (``eval.policy``): ``checkpoint`` — the variant's co-fine-tuned decoder (or a
+Policies (``eval.policy``, the `POLICIES` registry; a new one is one entry): ``checkpoint`` — the variant's co-fine-tuned decoder (or a
 finetune artifact given as ``eval.checkpoint``); ``scripted`` — the expert; ``random``;
 ``replay`` — a recorded demo of the same task from another initial state, open loop;
 ``expert_chunks`` — the noise-free expert's chunks of ``finetune.chunk_len`` steps sent
@@ -14,27 +14,24 @@ Writes ``summary.json`` (per task, per suite, average; counts and Wilson 95% int
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact
 from cowvla.data.lerobot import LeRobotDataset
-from cowvla.evaluation import ExpertChunkPolicy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
+from cowvla.evaluation import ExpertChunkPolicy, Policy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR
 from cowvla.tokenizers.fast import FastTokenizer
 
 
 def inputs(cfg: DictConfig) -> list[str]:
-    policy = cfg.eval.policy
-    if policy == "checkpoint" and cfg.eval.checkpoint is None:
-        return ["finetune"]
-    needs = []
-    if policy == "replay" or cfg.eval.initial_states == "demos":
-        needs.append("data")
-    if policy == "expert_chunks":
-        needs.append("fast")
+    needs = POLICIES[cfg.eval.policy].needs(cfg)
+    if cfg.eval.initial_states == "demos" and "data" not in needs:
+        needs = [*needs, "data"]
     return needs
 
 
@@ -51,22 +48,43 @@ def config_slice(cfg: DictConfig) -> dict:
     return out
 
 
-def make_policy(ctx: StageContext):
-    ev = ctx.cfg.eval
-    if ev.policy == "scripted":
-        return ScriptedPolicy(seed=ctx.cfg.seed)
-    if ev.policy == "expert_chunks":
-        fast = FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR)
-        return ExpertChunkPolicy(fast, ctx.cfg.finetune.chunk_len, seed=ctx.cfg.seed)
-    if ev.policy == "random":
-        return RandomPolicy(seed=ctx.cfg.seed)
-    if ev.policy == "replay":
-        demos = LeRobotDataset(ctx.input_path("data") / "demos")
-        return ReplayPolicy([demos.episode(i) for i in range(demos.num_episodes)])
+@dataclass(frozen=True)
+class EvalPolicy:
+    """One ``eval.policy``: how to build it, and the upstream stages it reads."""
+
+    make: Callable[[StageContext], Policy]
+    needs: Callable[[DictConfig], list[str]] = lambda cfg: []
+
+
+def _expert_chunks(ctx: StageContext) -> Policy:
+    fast = FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR)
+    return ExpertChunkPolicy(fast, ctx.cfg.finetune.chunk_len, seed=ctx.cfg.seed)
+
+
+def _replay(ctx: StageContext) -> Policy:
+    demos = LeRobotDataset(ctx.input_path("data") / "demos")
+    return ReplayPolicy([demos.episode(i) for i in range(demos.num_episodes)])
+
+
+def _checkpoint(ctx: StageContext) -> Policy:
     from cowvla.stages.finetune import load_policy
 
+    ev = ctx.cfg.eval
     finetune = checkpoint(ctx.cfg) if ev.checkpoint is not None else ctx.inputs["finetune"]
     return load_policy(finetune, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed)
+
+
+POLICIES: dict[str, EvalPolicy] = {
+    "checkpoint": EvalPolicy(_checkpoint, lambda cfg: ["finetune"] if cfg.eval.checkpoint is None else []),
+    "scripted": EvalPolicy(lambda ctx: ScriptedPolicy(seed=ctx.cfg.seed)),
+    "expert_chunks": EvalPolicy(_expert_chunks, lambda cfg: ["fast"]),
+    "random": EvalPolicy(lambda ctx: RandomPolicy(seed=ctx.cfg.seed)),
+    "replay": EvalPolicy(_replay, lambda cfg: ["data"]),
+}
+
+
+def make_policy(ctx: StageContext) -> Policy:
+    return POLICIES[ctx.cfg.eval.policy].make(ctx)
 
 
 def build(ctx: StageContext, out: Path) -> dict:

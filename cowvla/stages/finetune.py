@@ -25,7 +25,7 @@ from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
-from cowvla.stages.latents import LatentCache, node
+from cowvla.stages.latents import NO_TARGET, LatentCache, node
 from cowvla.stages.vla_common import (
     VLA_META, VLATraining, batch_maker, build_decoder, layout_for, load_decoder, save_decoder, text_ids,
     training_metrics,
@@ -42,7 +42,7 @@ def from_pretrain(cfg: DictConfig) -> bool:
 
 def uses_latent(cfg: DictConfig) -> bool:
     ft = cfg.finetune
-    return ft.use_query and ft.lambda1 > 0 and cfg.pretrain.target != "none"
+    return ft.use_query and ft.lambda1 > 0 and cfg.pretrain.target != NO_TARGET
 
 
 def inputs(cfg: DictConfig) -> list[str]:
@@ -57,7 +57,7 @@ def inputs(cfg: DictConfig) -> list[str]:
 def config_slice(cfg: DictConfig) -> dict:
     return {
         "finetune": plain(cfg.finetune),
-        "target": cfg.pretrain.target if uses_latent(cfg) else "none",
+        "target": cfg.pretrain.target if uses_latent(cfg) else NO_TARGET,
         "vla": plain(cfg.model.vla),
         "layout": layout_for(cfg).to_dict(),
         "lme_frames": cfg.lme.clip_len,

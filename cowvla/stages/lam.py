@@ -8,6 +8,8 @@ the split's frames; clips running past an episode end repeat its last frame) for
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +24,24 @@ from cowvla.data.samplers import window_starts
 from cowvla.training.loop import train
 
 ENCODE_BATCH = 128
-MODELS = {"lapa": (LAPA, LAPAConfig), "villa_x": (VillaX, VillaXConfig)}
+NONE = "none"  # lam.kind of a variant without a latent-action model
+
+
+@dataclass(frozen=True)
+class LatentActionModel:
+    """One ``lam.kind``: its model and config classes, and how a clip becomes flat ids ``(B, n)``."""
+
+    model: type
+    config: type
+    encode: Callable[[torch.nn.Module, torch.Tensor], torch.Tensor]
+
+
+MODELS: dict[str, LatentActionModel] = {
+    # a frame pair: the first and last frame of the clip
+    "lapa": LatentActionModel(LAPA, LAPAConfig, lambda model, frames: model.encode_ids(frames[:, 0], frames[:, -1])),
+    # every transition of the clip, in order
+    "villa_x": LatentActionModel(VillaX, VillaXConfig, lambda model, frames: model.encode_ids(frames.movedim(1, 2)).flatten(1)),
+}
 
 
 def config_slice(cfg: DictConfig) -> dict:
@@ -41,10 +60,8 @@ def _batch(split: SplitFrames, rows: np.ndarray) -> dict:
 
 @torch.no_grad()
 def encode_ids(model, kind: str, frames: torch.Tensor) -> torch.Tensor:
-    """``frames (B, T, 3, H, W)`` → flat ids ``(B, n)``: the pair's codes, or every transition's in order."""
-    if kind == "lapa":
-        return model.encode_ids(frames[:, 0], frames[:, -1])
-    return model.encode_ids(frames.movedim(1, 2)).flatten(1)
+    """``frames (B, T, 3, H, W)`` → flat ids ``(B, n)`` (see `MODELS`)."""
+    return MODELS[kind].encode(model, frames)
 
 
 def load_lam_ids(artifact_dir: Path, rows: np.ndarray) -> np.ndarray:
@@ -54,8 +71,7 @@ def load_lam_ids(artifact_dir: Path, rows: np.ndarray) -> np.ndarray:
 
 def build(ctx: StageContext, out: Path) -> dict:
     cfg, kind = ctx.cfg, ctx.cfg.lam.kind
-    model_cls, config_cls = MODELS[kind]
-    model = model_cls(config_cls(**plain(cfg.model[kind])))
+    model = MODELS[kind].model(MODELS[kind].config(**plain(cfg.model[kind])))
     video = load_split(ctx.input_path("data") / "video")
     rows = clip_rows(video, cfg)
     result = train(model, lambda idx: _batch(video, rows[idx]), len(rows), cfg.lam.optim, out, ctx.tracker,

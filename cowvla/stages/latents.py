@@ -8,10 +8,15 @@ pixels are encoded once. A consumer module says which windows it reads: ``LATENT
 ``windows(cfg, split)`` (the ``(M, 2)`` (episode, t) starts). A window of ``span`` frames is
 resampled uniformly to the extractor's f frames (the paper samples 16 frames from the frames
 its keyframes cover). Per-dimension mean and std are saved so targets can be standardised.
+
+A consumer built right after its cache continues the cache's random stream (``feeds_next``):
+its model is initialised after the extractor was constructed, exactly as when the cache was
+built inside the consumer's own run, so results do not move with this stage's registration.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -28,6 +33,14 @@ from cowvla.stages.lme import load_extractor
 
 NAME = "latents"
 ENCODE_BATCH = 16
+NO_TARGET = "none"  # pretrain.target of a variant whose query regresses nothing
+
+# pretrain.target -> (extractor, its encoding) -> (B, D): what the motion query regresses
+TARGETS: dict[str, Callable] = {
+    "motion": lambda extractor, enc: extractor.z_m(enc),  # z_m (VidTwin)
+    "structure": lambda extractor, enc: enc.z_s.flatten(1),  # z_s (VidTwin)
+    "wan": lambda extractor, enc: extractor.z(enc),  # the Wan 2.1 VAE latent z
+}
 
 
 @dataclass
@@ -57,14 +70,7 @@ def encode_targets(extractor, target: str, split: SplitFrames, rows: np.ndarray,
     out = []
     for i in tqdm(range(0, len(rows), ENCODE_BATCH), desc=f"latents ({target})", leave=False):
         clip = to_tensor(split.frames[rows[i : i + ENCODE_BATCH]]).movedim(1, 2).to(device)  # (B, 3, f, H, W)
-        enc = extractor.encode(clip)
-        if target == "motion":
-            z = extractor.z_m(enc)
-        elif target == "structure":
-            z = enc.z_s.flatten(1)
-        else:  # wan
-            z = extractor.z(enc)
-        out.append(z.float().cpu().numpy())
+        out.append(TARGETS[target](extractor, extractor.encode(clip)).float().cpu().numpy())
     return np.concatenate(out)
 
 
@@ -92,4 +98,4 @@ def build(ctx: StageContext, out: Path, consumer: ModuleType) -> dict:
 def stage_for(consumer: ModuleType) -> Stage:
     """The latents stage that feeds ``consumer`` (enabled when it regresses a latent)."""
     return Stage(NAME, lambda cfg: ["data", "lme"], partial(config_slice, consumer=consumer),
-                 partial(build, consumer=consumer), enabled=consumer.uses_latent)
+                 partial(build, consumer=consumer), enabled=consumer.uses_latent, feeds_next=True)

@@ -8,7 +8,10 @@ Table 5. The generic phase's training state lives in the scratch folder, outside
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -36,11 +39,25 @@ def config_slice(cfg: DictConfig) -> dict:
             "files": MODEL_FILES}
 
 
+@dataclass(frozen=True)
+class Extractor:
+    """One ``lme.kind``: its model and config classes (sized by ``model.<kind>``), and the size
+    of the latent pre-training regresses, from its config."""
+
+    model: type
+    config: type
+    latent_dim: Callable[[Any], int]
+
+
+EXTRACTORS: dict[str, Extractor] = {
+    "vidtwin": Extractor(LatentMotionExtractor, LMEConfig, lambda config: config.motion_dim),
+    "wan": Extractor(WanVAE, WanConfig, lambda config: config.latent_dim),
+}
+
+
 def build_extractor(cfg: DictConfig) -> torch.nn.Module:
-    kind = cfg.lme.kind
-    if kind == "wan":
-        return WanVAE(WanConfig(**plain(cfg.model.wan)))
-    return LatentMotionExtractor(LMEConfig(**plain(cfg.model.vidtwin)))
+    entry = EXTRACTORS[cfg.lme.kind]
+    return entry.model(entry.config(**plain(cfg.model[cfg.lme.kind])))
 
 
 def load_extractor(artifact_dir: Path, device: torch.device | str = "cpu") -> torch.nn.Module:
@@ -127,10 +144,7 @@ def build(ctx: StageContext, out: Path) -> dict:
             effects = extractor.swap_effects(clip)
             metrics.update(holdout_structure_effect=effects["structure"], holdout_motion_effect=effects["motion"])
     metrics["train_samples_per_s"] = result.samples_per_s
-    metrics["latent_dim"] = _latent_dim(cfg, extractor)
+    metrics["latent_dim"] = EXTRACTORS[cfg.lme.kind].latent_dim(extractor.config)
     extractor.save_pretrained(out / MODEL_DIR)
     return metrics
 
-
-def _latent_dim(cfg: DictConfig, extractor) -> int:
-    return extractor.config.latent_dim if cfg.lme.kind == "wan" else extractor.config.motion_dim

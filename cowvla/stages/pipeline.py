@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 from cowvla.artifacts import Artifact, ArtifactStore, artifact_key
 from cowvla.errors import UserError
 from cowvla.stages.base import StageContext
-from cowvla.stages.registry import STAGE_NAMES, STAGE_ORDER, STAGES
+from cowvla.stages.registry import STAGE_NAMES, STAGE_ORDER, STAGES, check_choices
 from cowvla.tracking import start_run
 from cowvla.training.loop import pick_device
 from cowvla.training.seed import seed_everything
@@ -66,6 +66,7 @@ def _by_stage(stage_inputs: list[str], done: dict) -> dict:
 
 def plan_keys(cfg: DictConfig, target: str = "eval") -> dict[str, str]:
     """Node → artifact key for this config, without building anything."""
+    check_choices(cfg)
     keys: dict[str, str] = {}
     for name in required_stages(cfg, target):
         stage = STAGES[name]
@@ -80,6 +81,7 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
     store, device = store_for(cfg), pick_device(cfg.device)
     keys = plan_keys(cfg, target)
     outcomes: dict[str, StageOutcome] = {}
+    reseed = True
     for name, key in keys.items():
         stage = STAGES[name]
         inputs = _by_stage(stage.inputs(cfg), {dep: o.artifact for dep, o in outcomes.items()})
@@ -87,11 +89,13 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
         started = time.perf_counter()
         ran = False
 
-        def builder(work_dir: Path, stage=stage, inputs=inputs, key=key) -> dict:
+        def builder(work_dir: Path, stage=stage, inputs=inputs, key=key, reseed=reseed) -> dict:
             nonlocal ran
             ran = True
-            # Model initialisation must not depend on which stages ran earlier in this process.
-            seed_everything(cfg.seed)
+            # Model initialisation must not depend on which stages ran earlier in this process,
+            # except for a cache built for this very stage just before it (Stage.feeds_next).
+            if reseed:
+                seed_everything(cfg.seed)
             with start_run(cfg, stage.name, key, runs_root(cfg)) as run:
                 ctx = StageContext(cfg=cfg, store=store, inputs=inputs, device=device, tracker=run)
                 metrics = stage.build(ctx, work_dir)
@@ -102,6 +106,7 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
                                   force=stage.name in cfg.stages.force or name in cfg.stages.force)
         seconds = time.perf_counter() - started
         outcomes[name] = StageOutcome(name, key, not ran, seconds, artifact)
+        reseed = not (ran and stage.feeds_next)
         log(f"[{'ran   ' if ran else 'reused'}] {name:<16} {key}  {seconds:7.1f}s  {artifact.path}")
         sys.stdout.flush()
     return outcomes

@@ -21,7 +21,7 @@ from cowvla.data.samplers import window_starts
 from cowvla.models.vla.sequences import Sequence, build_latent_action_pretrain, build_multiframe_pretrain, build_pretrain
 from cowvla.stages.base import MODEL_FILES, StageContext, plain
 from cowvla.stages.lam import load_lam_ids
-from cowvla.stages.latents import LatentCache, node
+from cowvla.stages.latents import NO_TARGET, LatentCache, node
 from cowvla.stages.vla_common import (
     VLATraining, batch_maker, build_decoder, layout_for, save_decoder, text_ids, training_metrics,
 )
@@ -31,7 +31,7 @@ from cowvla.training.loop import train
 
 
 def uses_latent(cfg: DictConfig) -> bool:
-    return cfg.pretrain.layout == "latent" and cfg.pretrain.target != "none"
+    return cfg.pretrain.layout == "latent" and cfg.pretrain.target != NO_TARGET
 
 
 def inputs(cfg: DictConfig) -> list[str]:

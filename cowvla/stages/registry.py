@@ -10,11 +10,18 @@ A key of ``STAGES`` is a node of the graph; ``Stage.name`` is the stage it runs 
 folder, its W&B job type, what ``stages.force`` names). The ``latents`` stage has one node per
 consumer, and a consumer reads it as its input ``latents``. A new stage is one module with
 ``inputs``/``config_slice``/``build`` and one entry here.
+
+Config values that pick an implementation are checked against the registry that dispatches on
+them (`CHOICES`), so a new pre-training layout, latent target, extractor, latent-action model
+or evaluation policy is one registry entry.
 """
 
 from __future__ import annotations
 
 from cowvla.stages import data, eval as eval_stage, fast, finetune, lam, latents, lme, pretrain, vq
+from omegaconf import DictConfig
+
+from cowvla.errors import UserError
 from cowvla.stages.base import Stage
 
 STAGES: dict[str, Stage] = {
@@ -22,7 +29,7 @@ STAGES: dict[str, Stage] = {
     "vq": Stage("vq", lambda cfg: ["data"], vq.config_slice, vq.build),
     "fast": Stage("fast", lambda cfg: ["data"], fast.config_slice, fast.build),
     "lme": Stage("lme", lambda cfg: ["data"], lme.config_slice, lme.build),
-    "lam": Stage("lam", lambda cfg: ["data"], lam.config_slice, lam.build, enabled=lambda cfg: cfg.lam.kind != "none"),
+    "lam": Stage("lam", lambda cfg: ["data"], lam.config_slice, lam.build, enabled=lambda cfg: cfg.lam.kind != lam.NONE),
     latents.node("pretrain"): latents.stage_for(pretrain),
     "pretrain": Stage("pretrain", pretrain.inputs, pretrain.config_slice, pretrain.build,
                       enabled=lambda cfg: cfg.pretrain.enabled),
@@ -32,3 +39,22 @@ STAGES: dict[str, Stage] = {
 }
 STAGE_ORDER = tuple(STAGES)  # dependency order: every node comes after its inputs
 STAGE_NAMES = tuple(dict.fromkeys(stage.name for stage in STAGES.values()))
+
+# config key -> the names it may take: each registry's own keys (plus "none" where allowed)
+CHOICES: dict[str, tuple[str, ...]] = {
+    "pretrain.layout": tuple(pretrain.LAYOUTS),
+    "pretrain.target": (*latents.TARGETS, latents.NO_TARGET),
+    "lme.kind": tuple(lme.EXTRACTORS),
+    "lam.kind": (lam.NONE, *lam.MODELS),
+    "eval.policy": tuple(eval_stage.POLICIES),
+}
+
+
+def check_choices(cfg: DictConfig) -> None:
+    """Raise UserError (one line) for a config value no registry implements."""
+    for key, allowed in CHOICES.items():
+        value = cfg
+        for part in key.split("."):
+            value = value[part]
+        if value not in allowed:
+            raise UserError(f"{key}={value}: expected one of {', '.join(allowed)}")

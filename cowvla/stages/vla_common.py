@@ -19,6 +19,7 @@ from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.sequences import Sequence, collate
 from cowvla.stages.base import MODEL_DIR, plain
 from cowvla.stages.data import TEXT_TOKENIZER_DIR
+from cowvla.stages.lam import NONE
 from cowvla.tokenizers.text import TextIds, TextTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
 
@@ -26,7 +27,7 @@ VLA_META = "vla.json"
 
 
 def layout_for(cfg: DictConfig) -> VocabLayout:
-    lam_codes = cfg.model[cfg.lam.kind].codebook_size if cfg.lam.kind != "none" else 0
+    lam_codes = cfg.model[cfg.lam.kind].codebook_size if cfg.lam.kind != NONE else 0
     return VocabLayout(
         text_size=cfg.tokenizer.text.vocab_size,
         visual_size=cfg.model.vq.codebook_size,
