@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from cowvla.config.compose import compose
+from cowvla.stages.eval import POLICIES
 from cowvla.stages.pipeline import run_pipeline
 
 SHORTHANDS = {"policy": "eval.policy", "checkpoint": "eval.checkpoint"}
@@ -19,7 +20,15 @@ def expand_shorthands(overrides: list[str]) -> list[str]:
     return out
 
 
-def eval_command(overrides: list[str]) -> int:
+def usage() -> str:
+    return (
+        f"usage: cowvla eval [policy={'|'.join(POLICIES)}] [checkpoint=DIR] [OVERRIDES ...]\n\n"
+        "Score a policy on the fixed initial states of every suite (Wilson 95% intervals).\n"
+        "checkpoint=DIR takes a finetune artifact directory; without it, the variant's own chain is built."
+    )
+
+
+def run(overrides: list[str]) -> int:
     cfg = compose(expand_shorthands(overrides))
     outcomes = run_pipeline(cfg, target="eval")
     print((outcomes["eval"].artifact.path / "table.txt").read_text())

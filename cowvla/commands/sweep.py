@@ -11,7 +11,6 @@ to W&B in the sweep's group. ``--plan`` prints the runs and the artifacts they s
 
 from __future__ import annotations
 
-import itertools
 import json
 import sys
 from collections import Counter
@@ -23,32 +22,13 @@ from omegaconf import DictConfig, OmegaConf
 from cowvla.config.compose import compose, normalize_overrides, validate
 from cowvla.config.schema import register_schema
 from cowvla.errors import UserError
-from cowvla.paths import config_dir, sweep_names, sweeps_dir
-from cowvla.stages.pipeline import plan_keys, run_pipeline, store_for
+from cowvla.paths import config_dir, sweep_names
+from cowvla.stages.pipeline import plan_keys, run_pipeline
+from cowvla.stages.registry import check_choices
+from cowvla.stages.sweeps import load_sweep, results_table, run_configs, sweep_points
 from cowvla.tracking import start_run
 
 LAUNCHERS = ("serial", "joblib", "submitit_local", "slurm")
-
-
-def load_sweep(name: str) -> DictConfig:
-    path = sweeps_dir() / f"{name}.yaml"
-    if not path.is_file():
-        raise UserError(f"unknown sweep {name!r}: expected one of {', '.join(sweep_names())}")
-    spec = OmegaConf.load(path)
-    kinds = [k for k in ("points", "grid", "optuna") if k in spec]
-    if len(kinds) != 1:
-        raise UserError(f"{path}: needs exactly one of points, grid, optuna; found {kinds or 'none'}")
-    return spec
-
-
-def sweep_points(spec: DictConfig) -> list[list[str]]:
-    """The runs of a points/grid sweep, each a list of overrides."""
-    if "points" in spec:
-        return [list(p) for p in spec.points]
-    if "grid" in spec:
-        keys = list(spec.grid)
-        return [[f"{k}={v}" for k, v in zip(keys, values)] for values in itertools.product(*(spec.grid[k] for k in keys))]
-    return []
 
 
 def _split_args(args: list[str]) -> tuple[str, bool, bool, list[int] | None, list[str]]:
@@ -98,11 +78,6 @@ def _launcher(overrides: list[str]) -> tuple[str, list[str]]:
     return ("serial" if launcher == "basic" else launcher), rest
 
 
-def run_configs(name: str, spec: DictConfig, overrides: list[str]) -> list[tuple[list[str], DictConfig]]:
-    base = [*spec.get("base", []), *overrides, f"experiment={name}"]
-    return [(point, compose([*base, *point])) for point in sweep_points(spec)]
-
-
 def print_plan(name: str, spec: DictConfig, overrides: list[str]) -> None:
     runs = run_configs(name, spec, overrides)
     keys = [plan_keys(cfg) for _, cfg in runs]
@@ -114,7 +89,7 @@ def print_plan(name: str, spec: DictConfig, overrides: list[str]) -> None:
     for stage in dict.fromkeys(s for k in keys for s in k):
         entries = [(key, n) for (s, key), n in shared.items() if s == stage]
         text = ", ".join(f"{key} x{n}" for key, n in entries)
-        print(f"  {stage:<9} {len(entries)} artifact(s): {text}")
+        print(f"  {stage:<16} {len(entries)} artifact(s): {text}")
 
 
 def sweep_job(cfg: DictConfig) -> float:
@@ -156,21 +131,6 @@ def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher:
         sys.argv = saved
 
 
-def results_table(name: str, spec: DictConfig, overrides: list[str]) -> pd.DataFrame:
-    """Long results (row keys, suite, successes, n) of every finished run of a points/grid sweep."""
-    rows = list(spec.get("rows", []))
-    records = []
-    for point, cfg in run_configs(name, spec, overrides):
-        artifact = store_for(cfg).get("eval", plan_keys(cfg)["eval"])
-        if artifact is None:
-            continue
-        summary = json.loads((artifact.path / "summary.json").read_text())
-        keys = {k: OmegaConf.select(cfg, k) for k in rows}
-        for suite, r in summary["suites"].items():
-            records.append({**keys, "suite": suite, "successes": r["successes"], "n": r["n"]})
-    return pd.DataFrame(records)
-
-
 def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
     from analysis.tables import success_table, write_table
 
@@ -193,7 +153,16 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
         run.log_table(f"{name}_table", pd.read_csv(files.csv))
 
 
-def sweep_command(args: list[str]) -> int:
+def usage() -> str:
+    return (
+        "usage: cowvla sweep NAME [-m] [--plan] [--only I,J] [launcher=serial|joblib|submitit_local|slurm] [OVERRIDES ...]\n\n"
+        f"sweeps: {', '.join(sweep_names())}\n"
+        "-m runs it as a Hydra multirun; --plan prints every run's overrides and the stage artifacts\n"
+        "they share, running nothing; --only runs a subset of the runs by index."
+    )
+
+
+def run(args: list[str]) -> int:
     name, multirun, plan, only, overrides = _split_args(args)
     spec = select_points(load_sweep(name), only)
     launcher, overrides = _launcher(overrides)
@@ -205,6 +174,7 @@ def sweep_command(args: list[str]) -> int:
     if not multirun:
         raise UserError(f"sweep {name}: add -m to run it, or --plan to list its runs")
     cfg = compose([*spec.get("base", []), *overrides])  # fails fast on bad overrides, before Hydra starts
+    check_choices(cfg)
     _hydra_multirun(name, spec, overrides, launcher, Path(cfg.paths.root))
     if "optuna" not in spec:
         write_results(name, spec, overrides)

@@ -16,7 +16,7 @@ from cowvla.envs.tabletop import Observation, TaskSpec
 from cowvla.evaluation.policies import ReadsEnvironment
 from cowvla.models.reference import PixelBC, StateBC
 from cowvla.models.reference.instruction import pad_text
-from cowvla.stages.frames import to_tensor
+from cowvla.data.frames import to_tensor
 
 
 class _ChunkQueue:

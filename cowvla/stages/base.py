@@ -16,6 +16,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import Artifact, ArtifactStore
 
+# A stage that trains a model saves it with ``save_pretrained`` into this folder of its artifact;
+# the key of such a stage hashes MODEL_FILES too, so artifacts saved another way are not reused.
+MODEL_DIR = "model"
+MODEL_FILES = "model/{config.json,model.safetensors}"
+
 
 @dataclass
 class StageContext:
@@ -43,6 +48,8 @@ class Stage:
         config_slice: the part of the config that changes the output (hashed into the key).
         build: fills the work directory and returns the artifact's metrics.
         enabled: whether the configured variant uses this stage at all.
+        feeds_next: when built, the next node goes on with this node's random stream instead
+            of starting from the seed (a cache built for its consumer, as if inside its run).
     """
 
     name: str
@@ -50,6 +57,7 @@ class Stage:
     config_slice: Callable[[DictConfig], dict]
     build: Callable[[StageContext, Path], dict]
     enabled: Callable[[DictConfig], bool] = lambda cfg: True
+    feeds_next: bool = False
 
 
 def plain(node: Any) -> Any:

@@ -18,20 +18,22 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
-from cowvla.data.samplers import KeyframeSampler
+from cowvla.artifacts import Artifact
+from cowvla.data.frames import SplitFrames, load_split
+from cowvla.data.samplers import keyframe_windows
 from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
-from cowvla.stages.base import StageContext, plain
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
-from cowvla.stages.frames import load_split
-from cowvla.stages.latents import latent_cache
+from cowvla.stages.latents import NO_TARGET, LatentCache, node
 from cowvla.stages.vla_common import (
-    ObservedImages, TextIds, VLATraining, batch_maker, build_decoder, layout_for, reads_pixels, save_decoder,
-    training_metrics,
+    VLA_META, VLATraining, batch_maker, build_decoder, layout_for, load_decoder, observed_images, save_decoder,
+    text_ids, training_metrics,
 )
 from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.tokenizers.fast import FastTokenizer
+from cowvla.tokenizers.text import TextIds
 from cowvla.training.loop import train
 
 
@@ -41,13 +43,13 @@ def from_pretrain(cfg: DictConfig) -> bool:
 
 def uses_latent(cfg: DictConfig) -> bool:
     ft = cfg.finetune
-    return ft.use_query and ft.lambda1 > 0 and cfg.pretrain.target != "none"
+    return ft.use_query and ft.lambda1 > 0 and cfg.pretrain.target != NO_TARGET
 
 
 def inputs(cfg: DictConfig) -> list[str]:
     names = ["data", "vq", "fast"]
     if uses_latent(cfg):
-        names.append("lme")
+        names.append(node("finetune"))
     if from_pretrain(cfg):
         names.append("pretrain")
     return names
@@ -56,55 +58,36 @@ def inputs(cfg: DictConfig) -> list[str]:
 def config_slice(cfg: DictConfig) -> dict:
     return {
         "finetune": plain(cfg.finetune),
-        "target": cfg.pretrain.target if uses_latent(cfg) else "none",
+        "target": cfg.pretrain.target if uses_latent(cfg) else NO_TARGET,
         "vla": plain(cfg.model.vla),
         "layout": layout_for(cfg).to_dict(),
         "lme_frames": cfg.lme.clip_len,
         "from_pretrain": from_pretrain(cfg),
         "seed": cfg.seed,
+        "files": MODEL_FILES,
     }
 
 
-def build(ctx: StageContext, out: Path) -> dict:
-    cfg, ft = ctx.cfg, ctx.cfg.finetune
-    layout = layout_for(cfg)
-    data_dir = ctx.input_path("data")
-    demos = load_split(data_dir / "demos")
-    tokens = load_tokens(ctx.input_path("vq"), "demos")
-    chunk_ids = ChunkIds(ctx.input_path("fast"))
-    text = TextIds(data_dir)
-    sampler = KeyframeSampler(demos.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
-    starts = np.asarray(sampler.windows, dtype=np.int64)  # (M, 2) (episode, t)
-    if ft.demos_per_task is not None:
-        starts = starts[np.isin(starts[:, 0], first_demos_per_task(demos.dataset.task_indices, ft.demos_per_task))]
-    horizon = ft.n_keyframes * ft.chunk_len
+LATENT_SPLIT = "demos"
 
-    sequences, keyframe_rows = [], []
-    for episode, t in starts:
-        steps = np.minimum(t + np.arange(ft.n_keyframes) * ft.chunk_len, demos.lengths[episode] - 1)
-        flat = demos.offsets[episode] + steps
-        keyframe_rows.append(flat)
-        sequences.append(build_finetune(text(demos.dataset.instructions[episode]), [tokens[i] for i in flat],
-                                        [chunk_ids[i] for i in flat], layout, use_query=ft.use_query))
-    observed = ObservedImages(demos.frames, np.stack(keyframe_rows)) if reads_pixels(cfg) else None
-    latents = latent_cache(ctx, "demos", demos, starts, horizon).latents if uses_latent(cfg) else None
-    group_weights = {"action": 1.0, "visual_first": ft.lambda2, "visual_future": ft.lambda2}
-    model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,
-                          group_weights)
-    if from_pretrain(cfg):
-        state = torch.load(ctx.input_path("pretrain") / "model.pt", map_location="cpu")
-        missing, unexpected = model.load_state_dict(state, strict=False)
-        if unexpected or any(not k.startswith("latent_head") for k in missing):
-            raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
-    curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
-    result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), ft.optim, out,
-                   ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune", on_checkpoint=curve)
-    if curve is not None:
-        curve(ft.optim.steps, force=True)
-    save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
-                              "use_query": ft.use_query, "fast_dir": str(ctx.input_path("fast")),
-                              "vq_dir": str(ctx.input_path("vq")), "data_dir": str(data_dir)})
-    return training_metrics(sequences, model, result)
+
+def latent_span(cfg: DictConfig) -> int:
+    return cfg.finetune.n_keyframes * cfg.finetune.chunk_len
+
+
+def window_geometry(cfg: DictConfig) -> dict:
+    ft = cfg.finetune
+    return {"n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len, "stride": ft.window_stride,
+            "demos_per_task": ft.demos_per_task}
+
+
+def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
+    """``(M, 2)`` (episode, t) of every training window: N keyframes l_a steps apart."""
+    ft = cfg.finetune
+    starts = keyframe_windows(split.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
+    if ft.demos_per_task is not None:
+        starts = starts[np.isin(starts[:, 0], first_demos_per_task(split.dataset.task_indices, ft.demos_per_task))]
+    return starts
 
 
 def first_demos_per_task(task_indices: np.ndarray, k: int) -> np.ndarray:
@@ -115,6 +98,49 @@ def first_demos_per_task(task_indices: np.ndarray, k: int) -> np.ndarray:
         rank[e] = seen.get(task, 0)
         seen[task] = rank[e] + 1
     return np.flatnonzero(rank < k)
+
+
+def build(ctx: StageContext, out: Path) -> dict:
+    cfg, ft = ctx.cfg, ctx.cfg.finetune
+    layout = layout_for(cfg)
+    data_dir = ctx.input_path("data")
+    demos = load_split(data_dir / "demos")
+    tokens = load_tokens(ctx.input_path("vq"), "demos")
+    chunk_ids = ChunkIds(ctx.input_path("fast"))
+    text = text_ids(data_dir)
+    starts = windows(cfg, demos)
+
+    sequences = []
+    keyframes = demos.rows(starts, np.arange(ft.n_keyframes) * ft.chunk_len)  # (M, N)
+    for episode, rows in zip(starts[:, 0], keyframes):
+        sequences.append(build_finetune(text(demos.dataset.instructions[episode]), [tokens[i] for i in rows],
+                                        [chunk_ids[i] for i in rows], layout, use_query=ft.use_query))
+    latents = LatentCache.load(ctx.input_path("latents")).latents if uses_latent(cfg) else None
+    group_weights = {"action": 1.0, "visual_first": ft.lambda2, "visual_future": ft.lambda2}
+    model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,
+                          group_weights)
+    if from_pretrain(cfg):
+        missing, unexpected = model.load_weights(ctx.input_path("pretrain") / MODEL_DIR, strict=False)
+        if unexpected or any(not k.startswith("latent_head") for k in missing):
+            raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
+    curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
+    observed = observed_images(cfg, demos, keyframes)
+    result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), ft.optim, out,
+                   ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune", on_checkpoint=curve)
+    if curve is not None:
+        curve(ft.optim.steps, force=True)
+    save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
+                              "use_query": ft.use_query})
+    return training_metrics(sequences, model, result)
+
+
+def load_policy(finetune: Artifact, device: torch.device | str = "cpu", temperature: float = 0.0,
+                seed: int = 0) -> VLAPolicy:
+    """The closed-loop policy of a ``finetune`` artifact, with the tokenizers of its own inputs."""
+    decoder, meta = load_decoder(finetune.path, device)
+    return VLAPolicy(decoder, load_tokenizer(finetune.input("vq").path, device),
+                     FastTokenizer.load(finetune.input("fast").path / TOKENIZER_DIR), text_ids(finetune.input("data").path),
+                     int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed)
 
 
 def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:
@@ -134,5 +160,5 @@ def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:
     if from_pretrain(ctx.cfg):
         import json
 
-        return int(json.loads((ctx.input_path("pretrain") / "vla.json").read_text())["latent_dim"])
+        return int(json.loads((ctx.input_path("pretrain") / VLA_META).read_text())["latent_dim"])
     return 0

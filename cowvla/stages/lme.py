@@ -2,49 +2,67 @@
 
 Trains on clips of ``lme.clip_len`` (f) consecutive frames of the robot ``video`` split. With
 ``lme.generic_steps > 0`` it first trains on the non-robot ``generic`` split and keeps that
-checkpoint too (``generic_model.pt``), then adapts on robot video: the two ends of the paper's
-Table 5. Reports PSNR/SSIM of reconstructions of held-out robot clips.
+checkpoint too (``generic_model/``), then adapts on robot video: the two ends of the paper's
+Table 5. The generic phase's training state lives in the scratch folder, outside the artifact. Reports PSNR/SSIM of reconstructions of held-out robot clips.
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from cowvla.artifacts import SCRATCH_DIR
+from cowvla.data.frames import SplitFrames, load_split, to_tensor
+from cowvla.data.samplers import window_starts
 from cowvla.metrics.image import psnr, ssim
 from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig
 from cowvla.models.lme.losses import VAELoss
 from cowvla.models.lme.vidtwin import LatentMotionExtractor
 from cowvla.models.lme.wan import WanVAE
-from cowvla.stages.base import StageContext, plain
-from cowvla.stages.frames import SplitFrames, load_split, to_tensor
+from cowvla.models.pretrained import load_pretrained
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.training.loop import Adversary, train
 
 CLIP = "clip"  # batch key: (B, 3, f, H, W) in [-1, 1]
+GENERIC_MODEL_DIR = "generic_model"  # the extractor after the generic-video phase
 
 
 def config_slice(cfg: DictConfig) -> dict:
     kind = cfg.lme.kind
-    return {"lme": plain(cfg.lme), "model": plain(cfg.model[kind]), "loss": plain(cfg.model.vae_loss), "seed": cfg.seed}
+    return {"lme": plain(cfg.lme), "model": plain(cfg.model[kind]), "loss": plain(cfg.model.vae_loss), "seed": cfg.seed,
+            "files": MODEL_FILES}
+
+
+@dataclass(frozen=True)
+class Extractor:
+    """One ``lme.kind``: its model and config classes (sized by ``model.<kind>``), and the size
+    of the latent pre-training regresses, from its config."""
+
+    model: type
+    config: type
+    latent_dim: Callable[[Any], int]
+
+
+EXTRACTORS: dict[str, Extractor] = {
+    "vidtwin": Extractor(LatentMotionExtractor, LMEConfig, lambda config: config.motion_dim),
+    "wan": Extractor(WanVAE, WanConfig, lambda config: config.latent_dim),
+}
 
 
 def build_extractor(cfg: DictConfig) -> torch.nn.Module:
-    kind = cfg.lme.kind
-    if kind == "wan":
-        return WanVAE(WanConfig(**plain(cfg.model.wan)))
-    return LatentMotionExtractor(LMEConfig(**plain(cfg.model.vidtwin)))
+    entry = EXTRACTORS[cfg.lme.kind]
+    return entry.model(entry.config(**plain(cfg.model[cfg.lme.kind])))
 
 
 def load_extractor(artifact_dir: Path, device: torch.device | str = "cpu") -> torch.nn.Module:
-    meta = json.loads((artifact_dir / "lme_config.json").read_text())
-    model = WanVAE(WanConfig(**meta["config"])) if meta["kind"] == "wan" else LatentMotionExtractor(LMEConfig(**meta["config"]))
-    model.load_state_dict(torch.load(artifact_dir / "model.pt", map_location="cpu"))
-    return model.to(device).eval()
+    """The extractor of an ``lme`` artifact (either kind)."""
+    return load_pretrained(artifact_dir / MODEL_DIR, device)
 
 
 class VAETraining(torch.nn.Module):
@@ -73,17 +91,16 @@ class VAETraining(torch.nn.Module):
 
 
 def clip_starts(split: SplitFrames, span: int) -> np.ndarray:
-    """Flat start indices of every window of ``span`` consecutive frames inside one episode."""
-    starts = [split.offsets[e] + np.arange(length - span + 1) for e, length in enumerate(split.lengths) if length >= span]
-    return np.concatenate(starts) if starts else np.zeros(0, dtype=np.int64)
+    """``(M, 2)`` (episode, t) of every window of ``span`` consecutive frames inside one episode."""
+    return window_starts(split.lengths, split.lengths - span)
 
 
 def _train_on(training: VAETraining, split: SplitFrames, starts: np.ndarray, f: int, stride: int, optim,
               work: Path, ctx: StageContext, desc: str, disc_lr: float):
-    offsets = np.arange(f) * stride
+    steps = np.arange(f) * stride
 
     def make_batch(idx):
-        rows = starts[idx][:, None] + offsets[None]  # (B, f) flat frame indices
+        rows = split.rows(starts[idx], steps)  # (B, f) flat frame indices
         return {CLIP: to_tensor(split.frames[rows]).movedim(1, 2)}  # (B, f, 3, H, W) -> (B, 3, f, H, W)
 
     adversary = (Adversary(training.loss.discriminator, training.discriminator_losses, disc_lr)
@@ -103,21 +120,20 @@ def build(ctx: StageContext, out: Path) -> dict:
         generic = load_split(ctx.input_path("data") / "generic")
         generic_optim = {**plain(cfg.lme.optim), "steps": cfg.lme.generic_steps}
         _train_on(training, generic, clip_starts(generic, span), f, stride, DictConfig(generic_optim),
-                  out / "generic", ctx, "lme generic", cfg.lme.disc_lr)
-        torch.save(extractor.state_dict(), out / "generic_model.pt")
+                  out / SCRATCH_DIR / "generic", ctx, "lme generic", cfg.lme.disc_lr)
+        extractor.save_pretrained(out / GENERIC_MODEL_DIR)
     video = load_split(ctx.input_path("data") / "video")
     starts = clip_starts(video, span)
     rng = np.random.default_rng(cfg.seed)
     holdout_episodes = set(rng.choice(video.dataset.num_episodes, size=min(8, video.dataset.num_episodes), replace=False).tolist())
-    episode_of = np.searchsorted(video.offsets, starts, side="right") - 1
-    is_holdout = np.isin(episode_of, list(holdout_episodes))
+    is_holdout = np.isin(starts[:, 0], list(holdout_episodes))
     train_starts, held_starts = starts[~is_holdout], starts[is_holdout]
     if len(train_starts) == 0:
         train_starts = starts
     result = _train_on(training, video, train_starts, f, stride, cfg.lme.optim, out, ctx, "lme", cfg.lme.disc_lr)
     extractor.eval()
     held = rng.choice(held_starts if len(held_starts) else starts, size=cfg.lme.holdout_clips)
-    rows = held[:, None] + np.arange(f)[None] * stride
+    rows = video.rows(held, np.arange(f) * stride)
     with torch.no_grad():
         clip = to_tensor(video.frames[rows]).movedim(1, 2).to(ctx.device)
         recon = extractor(clip).recon.clamp(-1, 1)
@@ -128,12 +144,7 @@ def build(ctx: StageContext, out: Path) -> dict:
             effects = extractor.swap_effects(clip)
             metrics.update(holdout_structure_effect=effects["structure"], holdout_motion_effect=effects["motion"])
     metrics["train_samples_per_s"] = result.samples_per_s
-    metrics["latent_dim"] = _latent_dim(cfg, extractor)
-    torch.save(extractor.state_dict(), out / "model.pt")
-    kind = cfg.lme.kind
-    (out / "lme_config.json").write_text(json.dumps({"kind": kind, "config": asdict(extractor.config)}, indent=2))
+    metrics["latent_dim"] = EXTRACTORS[cfg.lme.kind].latent_dim(extractor.config)
+    extractor.save_pretrained(out / MODEL_DIR)
     return metrics
 
-
-def _latent_dim(cfg: DictConfig, extractor) -> int:
-    return extractor.config.latent_dim if cfg.lme.kind == "wan" else extractor.config.motion_dim

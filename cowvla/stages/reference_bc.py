@@ -23,13 +23,12 @@ from cowvla.envs.tabletop import ACTION_DIM
 from cowvla.errors import UserError
 from cowvla.models.reference import PixelBC, PixelBCConfig, StateBC, StateBCConfig
 from cowvla.models.reference.instruction import pad_text
-from cowvla.stages.base import StageContext, plain
+from cowvla.policy.reference import PixelBCPolicy, StateBCPolicy
+from cowvla.data.frames import SplitFrames, to_tensor
+from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import chunks_at_every_step
-from cowvla.stages.frames import SplitFrames, to_tensor
-from cowvla.stages.vla_common import TextIds
+from cowvla.stages.vla_common import text_ids
 from cowvla.training.loop import train
-
-MODEL_DIR = "model"
 
 
 def inputs(cfg: DictConfig) -> list[str]:
@@ -39,7 +38,7 @@ def inputs(cfg: DictConfig) -> list[str]:
 def config_slice(kind: str):
     def slice_(cfg: DictConfig) -> dict:
         return {kind: plain(cfg.reference[kind]), "chunk_len": cfg.finetune.chunk_len,
-                "image_size": cfg.benchmark.image_size, "seed": cfg.seed}
+                "image_size": cfg.benchmark.image_size, "seed": cfg.seed, "files": MODEL_FILES}
 
     return slice_
 
@@ -59,10 +58,10 @@ class _ChunkBC(torch.nn.Module):
         return loss, {"loss/l1": loss.item()}
 
 
-def _demo_table(ctx: StageContext) -> tuple[LeRobotDataset, TextIds, torch.Tensor, torch.Tensor]:
-    """The demos, their instruction ids per frame ``(N, L)`` and their chunk targets ``(N, l_a, A)``."""
+def _demo_table(ctx: StageContext):
+    """The demos, the instruction ids, each frame's instruction ``(N, L)`` and its chunk target ``(N, l_a, A)``."""
     demos = LeRobotDataset(ctx.input_path("data") / "demos")
-    text = TextIds(ctx.input_path("data"))
+    text = text_ids(ctx.input_path("data"))
     per_episode = [text(instruction) for instruction in demos.instructions]
     frame_episode = np.repeat(np.arange(demos.num_episodes), demos.episode_lengths)
     text_ids = pad_text(per_episode)[torch.from_numpy(frame_episode)]
@@ -109,9 +108,8 @@ def build_pixel_bc(ctx: StageContext, out: Path) -> dict:
                 augment=True, desc="pixel_bc")
 
 
-def load_reference_policy(kind: str, artifact_dir: Path, data_dir: Path, device):
-    """The evaluator's policy for a ``state_bc`` / ``pixel_bc`` artifact."""
-    from cowvla.policy.reference import PixelBCPolicy, StateBCPolicy
-
+def load_reference_policy(ctx: StageContext, kind: str):
+    """The evaluator's policy for the run's ``state_bc`` / ``pixel_bc`` artifact."""
     model_class, policy_class = {"state_bc": (StateBC, StateBCPolicy), "pixel_bc": (PixelBC, PixelBCPolicy)}[kind]
-    return policy_class(model_class.from_pretrained(artifact_dir / MODEL_DIR, device), TextIds(data_dir))
+    model = model_class.from_pretrained(ctx.input_path(kind) / MODEL_DIR, ctx.device)
+    return policy_class(model, text_ids(ctx.input_path("data")))

@@ -1,29 +1,63 @@
 """The pipeline's stages, in order, with what each reads and which config it hashes.
 
-    data ─┬─► vq ───┐
-          ├─► fast ─┤
-          ├─► lme ──┼─► pretrain ─► finetune ─► eval
-          ├─► lam ──┘                            ▲
-          └─► state_bc, pixel_bc (reference) ────┘  (eval.policy=state_bc|pixel_bc)
+    data ─┬─► vq ───────────────────────┐
+          ├─► fast ─────────────────────┤
+          ├─► lme ──► latents/pretrain ─┼─► pretrain ─► finetune ─► eval
+          │      └──► latents/finetune ─┤
+          ├─► lam ──────────────────────┘                          ▲
+          └─► state_bc, pixel_bc (the ladder's reference policies) ─┘ (eval.policy=state_bc|pixel_bc)
+
+A key of ``STAGES`` is a node of the graph; ``Stage.name`` is the stage it runs (its artifact
+folder, its W&B job type, what ``stages.force`` names). The ``latents`` stage has one node per
+consumer, and a consumer reads it as its input ``latents``. A new stage is one module with
+``inputs``/``config_slice``/``build`` and one entry here.
+
+Config values that pick an implementation are checked against the registry that dispatches on
+them (`CHOICES`), so a new pre-training layout, latent target, extractor, latent-action model
+or evaluation policy is one registry entry.
 """
 
 from __future__ import annotations
 
-from cowvla.stages import data, eval as eval_stage, fast, finetune, lam, lme, pretrain, reference_bc, vq
-from cowvla.stages.base import Stage
+from cowvla.stages import data, eval as eval_stage, fast, finetune, lam, latents, lme, pretrain, reference_bc, vq
+from omegaconf import DictConfig
 
-STAGE_ORDER = ("data", "vq", "fast", "lme", "lam", "pretrain", "finetune", "state_bc", "pixel_bc", "eval")
+from cowvla.errors import UserError
+from cowvla.stages.base import Stage
 
 STAGES: dict[str, Stage] = {
     "data": Stage("data", lambda cfg: [], data.config_slice, data.build),
     "vq": Stage("vq", lambda cfg: ["data"], vq.config_slice, vq.build),
     "fast": Stage("fast", lambda cfg: ["data"], fast.config_slice, fast.build),
     "lme": Stage("lme", lambda cfg: ["data"], lme.config_slice, lme.build),
-    "lam": Stage("lam", lambda cfg: ["data"], lam.config_slice, lam.build, enabled=lambda cfg: cfg.lam.kind != "none"),
+    "lam": Stage("lam", lambda cfg: ["data"], lam.config_slice, lam.build, enabled=lambda cfg: cfg.lam.kind != lam.NONE),
+    latents.node("pretrain"): latents.stage_for(pretrain),
     "pretrain": Stage("pretrain", pretrain.inputs, pretrain.config_slice, pretrain.build,
                       enabled=lambda cfg: cfg.pretrain.enabled),
+    latents.node("finetune"): latents.stage_for(finetune),
     "finetune": Stage("finetune", finetune.inputs, finetune.config_slice, finetune.build),
     "state_bc": Stage("state_bc", reference_bc.inputs, reference_bc.config_slice("state_bc"), reference_bc.build_state_bc),
     "pixel_bc": Stage("pixel_bc", reference_bc.inputs, reference_bc.config_slice("pixel_bc"), reference_bc.build_pixel_bc),
     "eval": Stage("eval", eval_stage.inputs, eval_stage.config_slice, eval_stage.build),
 }
+STAGE_ORDER = tuple(STAGES)  # dependency order: every node comes after its inputs
+STAGE_NAMES = tuple(dict.fromkeys(stage.name for stage in STAGES.values()))
+
+# config key -> the names it may take: each registry's own keys (plus "none" where allowed)
+CHOICES: dict[str, tuple[str, ...]] = {
+    "pretrain.layout": tuple(pretrain.LAYOUTS),
+    "pretrain.target": (*latents.TARGETS, latents.NO_TARGET),
+    "lme.kind": tuple(lme.EXTRACTORS),
+    "lam.kind": (lam.NONE, *lam.MODELS),
+    "eval.policy": tuple(eval_stage.POLICIES),
+}
+
+
+def check_choices(cfg: DictConfig) -> None:
+    """Raise UserError (one line) for a config value no registry implements."""
+    for key, allowed in CHOICES.items():
+        value = cfg
+        for part in key.split("."):
+            value = value[part]
+        if value not in allowed:
+            raise UserError(f"{key}={value}: expected one of {', '.join(allowed)}")

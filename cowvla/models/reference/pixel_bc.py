@@ -15,7 +15,7 @@ from torch import nn
 
 from cowvla.models.reference.config import PixelBCConfig
 from cowvla.models.reference.instruction import InstructionEmbedding
-from cowvla.models.reference.pretrained import SavesItself
+from cowvla.models.pretrained import Pretrained
 
 
 class SpatialSoftmax(nn.Module):
@@ -33,7 +33,7 @@ def _block(c_in: int, c_out: int, stride: int, groups: int) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1), nn.GroupNorm(groups, c_out), nn.GELU())
 
 
-class PixelBC(SavesItself, nn.Module):
+class PixelBC(Pretrained, nn.Module):
     """Keypoint CNN policy.
 
     Parameters:

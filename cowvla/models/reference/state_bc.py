@@ -7,10 +7,10 @@ from torch import nn
 
 from cowvla.models.reference.config import StateBCConfig
 from cowvla.models.reference.instruction import InstructionEmbedding
-from cowvla.models.reference.pretrained import SavesItself
+from cowvla.models.pretrained import Pretrained
 
 
-class StateBC(SavesItself, nn.Module):
+class StateBC(Pretrained, nn.Module):
     """An MLP over the privileged state and the instruction embedding.
 
     Parameters:

@@ -30,6 +30,7 @@ import torch.nn.functional as F
 from torch import nn
 from transformers import AutoModelForCausalLM, LlamaConfig, Qwen2Config, PreTrainedModel
 
+from cowvla.models.pretrained import Pretrained
 from cowvla.models.vla.config import LOSS_GROUPS, BackboneConfig, VLAConfig
 from cowvla.models.vla.visual_features import ConvStem
 from cowvla.tokenizers.vocab import VocabLayout
@@ -118,7 +119,7 @@ def _embedding_tables(lm: PreTrainedModel) -> list[nn.Module]:
     return [lm.get_input_embeddings(), lm.get_output_embeddings()]
 
 
-class VLADecoder(nn.Module):
+class VLADecoder(Pretrained, nn.Module):
     """Causal LM + motion query Q + latent head.
 
     Parameters:
@@ -133,6 +134,15 @@ class VLADecoder(nn.Module):
     ``visual_features="conv"``, ``images (B, K, 3, H, W)`` and ``image_mask (B, K)``, the
     pixels of each row's first K (observed) images (see `embed`).
     """
+
+    config_class = VLAConfig
+
+    def pretrained_extra(self) -> dict:
+        return {"layout": self.layout.to_dict()}
+
+    @classmethod
+    def from_saved(cls, saved: dict) -> "VLADecoder":
+        return cls(VLAConfig(**saved["config"]), VocabLayout.from_dict(saved["layout"]))
 
     def __init__(self, config: VLAConfig, layout: VocabLayout):
         super().__init__()

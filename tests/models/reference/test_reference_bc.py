@@ -13,7 +13,7 @@ from cowvla.models.reference import PixelBC, PixelBCConfig, StateBC, StateBCConf
 from cowvla.models.reference.instruction import pad_text
 from cowvla.policy.reference import PixelBCPolicy, StateBCPolicy
 from cowvla.stages.fast import chunks_at_every_step
-from cowvla.stages.frames import to_tensor
+from cowvla.data.frames import to_tensor
 
 CHUNK = 10
 
