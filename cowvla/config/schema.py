@@ -217,7 +217,7 @@ class CowvlaConf:
     preset: str = "cpu"
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda
-    threads: int = 0  # 0: leave torch's default
+    threads: int = 0  # torch threads per process; 0: torch's default (all cores)
     benchmark: BenchmarkConf = field(default_factory=BenchmarkConf)
     tokenizer: TokenizerConf = field(default_factory=TokenizerConf)
     lme: LMEConf = field(default_factory=LMEConf)

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import torch
 from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact, ArtifactStore, artifact_key
@@ -78,6 +79,9 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
     unknown = [s for s in cfg.stages.force if s not in STAGE_NAMES and s not in STAGES]
     if unknown:
         raise UserError(f"stages.force: unknown stage(s) {unknown}; expected some of {list(STAGE_NAMES)}")
+    if cfg.threads > 0:
+        # On a shared machine one thread per process avoids OpenMP threads waiting on each other.
+        torch.set_num_threads(cfg.threads)
     store, device = store_for(cfg), pick_device(cfg.device)
     keys = plan_keys(cfg, target)
     outcomes: dict[str, StageOutcome] = {}

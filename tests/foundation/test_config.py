@@ -62,7 +62,7 @@ def test_ablations_change_what_the_table_says():
         (["eval.suites=[spatial,kitchen]"], "unknown suite 'kitchen'"),
         (["ablation=motion_cot", "lme=wan"], "pretrain.target=motion needs lme=vidtwin"),
         (["eval.initial_states=train"], "eval.initial_states=train: expected one of eval, validation, demos"),
-        (["eval.initial_states=demos", "eval.episodes_per_task=30"], "expected at most benchmark.demos_per_task=25"),
+        (["eval.initial_states=demos", "eval.episodes_per_task=200"], "expected at most benchmark.demos_per_task=100"),
         (["eval.initial_states=demos", "benchmark.suites=[goal]"], "eval.suites has ['long', 'object', 'spatial']"),
     ],
 )
