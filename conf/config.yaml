@@ -24,3 +24,5 @@ experiment: default   # W&B group of a train run (a sweep sets its own name)
 seed: 0
 device: auto          # auto -> cuda when available (bf16 autocast), else cpu (fp32)
 threads: 0
+stages:
+  force: []           # stages to rebuild although their artifact exists, e.g. [finetune] or [latents]

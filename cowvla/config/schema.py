@@ -1,8 +1,9 @@
-"""Dataclass schemas for the Hydra config tree in ``conf/``.
+"""Dataclass schemas for the Hydra config tree in ``conf/``: the type of every key, not its value.
 
 Registered in Hydra's ConfigStore as ``cowvla_schema``; ``conf/config.yaml`` lists it first in
 its defaults, so every composed config is checked against these types and a misspelt key is
-rejected. Model families (``model.*``) carry their own dataclasses in ``cowvla/models``; the
+rejected. Values live in the YAML files only (``MISSING`` here), so there is one place to read
+them. Model families (``model.*``) carry their own dataclasses in ``cowvla/models``; the
 stage builders construct those and report unknown or ill-typed keys there.
 """
 
@@ -12,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
 
 SUITE_NAMES = ("spatial", "object", "goal", "long")
 
@@ -20,50 +22,50 @@ SUITE_NAMES = ("spatial", "object", "goal", "long")
 class OptimConf:
     """One trained stage's optimisation: AdamW, warm-up + cosine, clipping, checkpoints."""
 
-    steps: int = 500
-    batch_size: int = 32
-    lr: float = 1e-3
-    weight_decay: float = 0.01
-    warmup_steps: int = 50
-    grad_clip: float = 1.0
-    ckpt_every: int = 100
-    log_every: int = 10
+    steps: int = MISSING
+    batch_size: int = MISSING
+    lr: float = MISSING
+    weight_decay: float = MISSING
+    warmup_steps: int = MISSING
+    grad_clip: float = MISSING
+    ckpt_every: int = MISSING
+    log_every: int = MISSING
 
 
 @dataclass
 class BenchmarkConf:
     """The built-in tabletop world and its data splits (stage ``data``)."""
 
-    name: str = "tabletop"
-    image_size: int = 64
-    fps: int = 10
-    suites: list[str] = field(default_factory=lambda: list(SUITE_NAMES))
-    video_episodes_per_task: int = 20  # action-free robot video (LME and pre-training)
-    play_episodes_per_task: int = 10  # extra tasks seen only in action-free video
-    demos_per_task: int = 10  # action-labelled demos (co-fine-tuning)
-    generic_videos: int = 64  # non-robot moving shapes (LME adaptation study)
-    generic_frames: int = 32
-    perturb_prob: float = 0.3  # DART-style perturbations in demos (recoveries)
-    seed: int = 0
+    name: str = MISSING
+    image_size: int = MISSING
+    fps: int = MISSING
+    suites: list[str] = MISSING
+    video_episodes_per_task: int = MISSING  # action-free robot video (LME and pre-training)
+    play_episodes_per_task: int = MISSING  # extra tasks seen only in action-free video
+    demos_per_task: int = MISSING  # action-labelled demos (co-fine-tuning)
+    generic_videos: int = MISSING  # non-robot moving shapes (LME adaptation study)
+    generic_frames: int = MISSING
+    perturb_prob: float = MISSING  # DART-style perturbations in demos (recoveries)
+    seed: int = MISSING
 
 
 @dataclass
 class VQStageConf:
-    optim: OptimConf = field(default_factory=lambda: OptimConf(steps=600, lr=1e-3, weight_decay=0.0))
-    holdout_frames: int = 256
-    max_train_frames: int = 20000
+    optim: OptimConf = field(default_factory=OptimConf)
+    holdout_frames: int = MISSING
+    max_train_frames: int = MISSING
 
 
 @dataclass
 class FastStageConf:
-    vocab_size: int = 1024
-    scale: float = 10.0
-    holdout_fraction: float = 0.1
+    vocab_size: int = MISSING
+    scale: float = MISSING
+    holdout_fraction: float = MISSING
 
 
 @dataclass
 class TextStageConf:
-    vocab_size: int = 256
+    vocab_size: int = MISSING
 
 
 @dataclass
@@ -77,39 +79,39 @@ class TokenizerConf:
 class LMEConf:
     """Latent motion extractor training (stage ``lme``)."""
 
-    kind: str = "vidtwin"  # a key of cowvla.stages.lme.EXTRACTORS
-    clip_len: int = 16  # f, frames per clip
-    clip_stride: int = 1
-    generic_steps: int = 0  # >0: train on the generic split first, then adapt on robot video
-    disc_lr: float = 2e-4
-    optim: OptimConf = field(default_factory=lambda: OptimConf(steps=400, batch_size=8, lr=5e-4, weight_decay=0.0))
-    holdout_clips: int = 16
+    kind: str = MISSING  # a key of cowvla.stages.lme.EXTRACTORS
+    clip_len: int = MISSING  # f, frames per clip
+    clip_stride: int = MISSING
+    generic_steps: int = MISSING  # >0: train on the generic split first, then adapt on robot video
+    disc_lr: float = MISSING
+    optim: OptimConf = field(default_factory=OptimConf)
+    holdout_clips: int = MISSING
 
 
 @dataclass
 class LAMConf:
     """Latent-action model training (stage ``lam``; LAPA / villa-X style baselines)."""
 
-    kind: str = "none"  # "none" or a key of cowvla.stages.lam.MODELS
-    optim: OptimConf = field(default_factory=lambda: OptimConf(steps=300, lr=1e-3, weight_decay=0.0))
-    frame_gap: int = 6  # LAPA pairs ~0.6 s apart at 10 fps
-    clip_frames: int = 4  # villa-X transitions per clip
+    kind: str = MISSING  # "none" or a key of cowvla.stages.lam.MODELS
+    optim: OptimConf = field(default_factory=OptimConf)
+    frame_gap: int = MISSING  # steps between the clip's frames (LAPA: a pair ~0.6 s apart)
+    clip_frames: int = MISSING  # villa-X transitions per clip
 
 
 @dataclass
 class PretrainConf:
     """VLA pre-training (stage ``pretrain``), paper §3.3: ``[T, v1, Q, vf]``."""
 
-    enabled: bool = True
-    layout: str = "latent"  # a key of cowvla.stages.pretrain.LAYOUTS
-    target: str = "motion"  # what the query regresses: a key of cowvla.stages.latents.TARGETS, or "none"
-    use_v1: bool = True  # CE on v1 tokens
-    use_vf: bool = True  # CE on vf tokens ("motion & cot"); False is the "motion" variant
-    latent_weight: float = 1.0
-    clip_len: int = 16  # f
-    window_stride: int = 2  # steps between the starts of consecutive pre-training clips
-    n_frames: int = 2  # multiframe layout: frames per sequence (UniVLA 6, CoT-VLA 2)
-    frame_gap: int = 10  # multiframe layout: steps between frames (~1 s at 10 fps)
+    enabled: bool = MISSING
+    layout: str = MISSING  # a key of cowvla.stages.pretrain.LAYOUTS
+    target: str = MISSING  # what the query regresses: a key of cowvla.stages.latents.TARGETS, or "none"
+    use_v1: bool = MISSING  # CE on v1 tokens
+    use_vf: bool = MISSING  # CE on vf tokens ("motion & cot"); False is the "motion" variant
+    latent_weight: float = MISSING
+    clip_len: int = MISSING  # f
+    window_stride: int = MISSING  # steps between the starts of consecutive pre-training clips
+    n_frames: int = MISSING  # multiframe layout: frames per sequence (UniVLA 6, CoT-VLA 2)
+    frame_gap: int = MISSING  # multiframe layout: steps between frames (~1 s at 10 fps)
     optim: OptimConf = field(default_factory=OptimConf)
 
 
@@ -117,76 +119,76 @@ class PretrainConf:
 class FinetuneConf:
     """Co-fine-tuning (stage ``finetune``), paper §3.4."""
 
-    n_keyframes: int = 2  # N
-    chunk_len: int = 10  # l_a
-    window_stride: int = 1  # steps between the starts of consecutive training windows
-    lambda1: float = 0.1  # latent-motion loss weight
-    lambda2: float = 0.01  # keyframe visual-token loss weight
-    use_query: bool = True
-    init_from_pretrain: bool = True
-    curve_every: int = 0  # closed-loop learning-curve point every this many steps; 0: off
-    curve_episodes_per_task: int = 2  # evaluation states per task at each curve point
+    n_keyframes: int = MISSING  # N
+    chunk_len: int = MISSING  # l_a
+    window_stride: int = MISSING  # steps between the starts of consecutive training windows
+    lambda1: float = MISSING  # latent-motion loss weight
+    lambda2: float = MISSING  # keyframe visual-token loss weight
+    use_query: bool = MISSING
+    init_from_pretrain: bool = MISSING
+    curve_every: int = MISSING  # closed-loop learning-curve point every this many steps; 0: off
+    curve_episodes_per_task: int = MISSING  # evaluation states per task at each curve point
     optim: OptimConf = field(default_factory=OptimConf)
 
 
 @dataclass
 class EvalConf:
-    policy: str = "checkpoint"  # a key of cowvla.stages.eval.POLICIES
-    checkpoint: Optional[str] = None
-    episodes_per_task: int = 20
-    batch_size: int = 100
-    n_videos: int = 4
-    suites: list[str] = field(default_factory=lambda: list(SUITE_NAMES))
-    temperature: float = 0.0
-    initial_states: str = "eval"  # eval (the fixed held-out seeds) | demos (the demos' own, seen in training)
+    policy: str = MISSING  # a key of cowvla.stages.eval.POLICIES
+    checkpoint: Optional[str] = MISSING
+    episodes_per_task: int = MISSING
+    batch_size: int = MISSING
+    n_videos: int = MISSING
+    suites: list[str] = MISSING
+    temperature: float = MISSING
+    initial_states: str = MISSING  # eval (the fixed held-out seeds) | demos (the demos' own, seen in training)
 
 
 @dataclass
 class TrackerConf:
-    kind: str = "wandb"  # wandb | none
-    mode: str = "offline"  # offline | online | disabled
-    project: str = "cowvla"
-    entity: Optional[str] = None
+    kind: str = MISSING  # wandb | none
+    mode: str = MISSING  # offline | online | disabled
+    project: str = MISSING
+    entity: Optional[str] = MISSING
 
 
 @dataclass
 class PathsConf:
-    root: str = "outputs"
-    artifacts: str = "artifacts"
-    runs: str = "runs"
+    root: str = MISSING
+    artifacts: str = MISSING
+    runs: str = MISSING
 
 
 @dataclass
 class StagesConf:
-    force: list[str] = field(default_factory=list)
+    force: list[str] = MISSING
 
 
 @dataclass
 class AnalysisConf:
     """``cowvla analyze WHAT``: which artifacts and runs to read, and how much to compute."""
 
-    out: Optional[str] = None  # output folder; None: <paths.root>/analysis/<WHAT>
-    lme: Optional[str] = None  # an lme artifact folder; None: the latest VidTwin lme artifact
-    n_clips: int = 200  # motion-clusters: clips of the video split, spread evenly over episodes
-    k: int = 4  # motion-clusters: KMeans clusters
-    length: int = 32  # motion-clusters: steps each clip's trajectory is resampled to
-    n_demos: int = 16  # cross-recon / sm-recon: demos of the lme's data, spread evenly
-    n_examples: int = 4  # future-frames: demo episodes, one figure row each
-    ablations: Optional[list[str]] = None  # future-frames / efficiency; None: each one's default list
-    sweep: Optional[str] = None  # sensitivity (None: n_la_grid) and tables (required)
-    seed: int = 0  # shuffled-mask baseline, KMeans, example choice
-    checkpoint: Optional[str] = None  # policy-probes: a finetune artifact folder; None: the latest one
-    probe_episodes: int = 4  # policy-probes: expert episodes per task of every evaluation suite
+    out: Optional[str] = MISSING  # output folder; None: <paths.root>/analysis/<WHAT>
+    lme: Optional[str] = MISSING  # an lme artifact folder; None: the latest VidTwin lme artifact
+    n_clips: int = MISSING  # motion-clusters: clips of the video split, spread evenly over episodes
+    k: int = MISSING  # motion-clusters: KMeans clusters
+    length: int = MISSING  # motion-clusters: steps each clip's trajectory is resampled to
+    n_demos: int = MISSING  # cross-recon / sm-recon: demos of the lme's data, spread evenly
+    n_examples: int = MISSING  # future-frames: demo episodes, one figure row each
+    ablations: Optional[list[str]] = MISSING  # future-frames / efficiency; None: each one's default list
+    sweep: Optional[str] = MISSING  # sensitivity (None: n_la_grid) and tables (required)
+    seed: int = MISSING  # shuffled-mask baseline, KMeans, example choice
+    checkpoint: Optional[str] = MISSING  # policy-probes: a finetune artifact folder; None: the latest one
+    probe_episodes: int = MISSING  # policy-probes: expert episodes per task of every evaluation suite
 
 
 @dataclass
 class CowvlaConf:
-    experiment: str = "default"
-    ablation: Optional[str] = None
-    preset: str = "cpu"
-    seed: int = 0
-    device: str = "auto"  # auto | cpu | cuda
-    threads: int = 0  # 0: leave torch's default
+    experiment: str = MISSING
+    ablation: Optional[str] = None  # set by the ablation file, if any
+    preset: str = MISSING
+    seed: int = MISSING
+    device: str = MISSING  # auto | cpu | cuda
+    threads: int = MISSING  # 0: leave torch's default
     benchmark: BenchmarkConf = field(default_factory=BenchmarkConf)
     tokenizer: TokenizerConf = field(default_factory=TokenizerConf)
     lme: LMEConf = field(default_factory=LMEConf)

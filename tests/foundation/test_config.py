@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from omegaconf import OmegaConf
 
 from cowvla.config.compose import compose, group_options
 from cowvla.errors import UserError
@@ -21,12 +22,15 @@ def test_every_option_of_every_group_composes(group):
         override = f"{group}={option}"
         cfg = compose([override, *COMPANIONS.get(override, [])])
         assert cfg.seed == 0
+        OmegaConf.to_container(cfg, throw_on_missing=True)  # the YAML sets every key the schema types
 
 
 @pytest.mark.parametrize("name", ablation_names())
 def test_every_ablation_composes_with_and_without_plus(name):
     with_plus, without = compose([f"+ablation={name}"]), compose([f"ablation={name}"])
     assert with_plus.ablation == without.ablation == name
+    for preset in group_options("preset"):
+        OmegaConf.to_container(compose([f"ablation={name}", f"preset={preset}"]), throw_on_missing=True)
     text = (config_dir() / "ablation" / f"{name}.yaml").read_text()
     assert "Paper Table" in text.splitlines()[1]  # each file says which paper row it reproduces
 
