@@ -9,13 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from omegaconf import DictConfig
 
+from analysis.base import at_least
+from analysis.sources import LMEInputs
 from cowvla.artifacts import Artifact
+from cowvla.data.frames import to_tensor, to_uint8
 from cowvla.data.lerobot import LeRobotDataset
 from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, all_tasks
+from cowvla.errors import UserError
 from cowvla.models.lme.vidtwin import LatentMotionExtractor, LMEEncoding
 from cowvla.stages.data import split_seed
-from cowvla.data.frames import to_tensor, to_uint8
+from cowvla.stages.lme import load_extractor
+from cowvla.training.loop import pick_device
+
 
 ENCODE_BATCH = 16
 
@@ -110,3 +117,37 @@ def replay_arm_masks(demos: LeRobotDataset, episodes: list[int], benchmark: dict
             raise RuntimeError(f"replaying demo {e} (seed {ep.seed}) does not reproduce its frames, so its arm masks "
                                "would not match; has stages/data.py changed how it seeds the expert?")
     return [masks[b, : ep.length] for b, ep in enumerate(recorded)]
+
+
+@torch.no_grad()
+def demo_clips(cfg: DictConfig, inputs: LMEInputs):
+    """The demos' most-moving clips, their static versions, and every decode the figures need."""
+    at_least("analysis.n_demos", cfg.analysis.n_demos, 1)
+    device = pick_device(cfg.device)
+    extractor = load_extractor(inputs.lme.path, device)
+    steps = clip_steps(extractor, inputs.lme)
+    demos = LeRobotDataset(inputs.data.path / "demos")
+    windows = demo_windows(demos, steps, cfg.analysis.n_demos)
+    if not windows:
+        raise UserError(f"{inputs.data.path / 'demos'}: no demo has the {steps[-1] + 1} frames of a clip")
+    motion = np.stack([demos.frames(e, t + steps) for e, t, _ in windows])  # (B, f, H, W, 3)
+    structure = np.repeat(motion[:, :1], len(steps), axis=1)  # first frame held for f frames
+    chunks = [decode_pairs(extractor, structure[i : i + ENCODE_BATCH], motion[i : i + ENCODE_BATCH], device)
+              for i in range(0, len(motion), ENCODE_BATCH)]
+    decodes = {name: np.concatenate([c[name] for c in chunks]) for name in chunks[0]}
+    return demos, windows, steps, motion, structure, decodes
+
+
+def decode_pairs(extractor, structure: np.ndarray, motion: np.ndarray, device) -> dict[str, np.ndarray]:
+    """Every decode of (structure clip, motion clip) pairs the figures use, as uint8 clips."""
+    enc_s = extractor.encode(to_clips(structure, device))
+    enc_m = extractor.encode(to_clips(motion, device))
+    decodes = {
+        "cross": extractor.decode(enc_s.z_s, enc_m.z_m_h, enc_m.z_m_w),
+        "structure_recon": extractor.decode(enc_s.z_s, enc_s.z_m_h, enc_s.z_m_w),
+        "structure_only": extractor.decode_structure_only(enc_s.z_s),
+        "recon": extractor.decode(enc_m.z_s, enc_m.z_m_h, enc_m.z_m_w),
+        "motion_only": extractor.decode_motion_only(enc_m.z_m_h, enc_m.z_m_w),
+        "s_recon": extractor.decode_structure_only(enc_m.z_s),
+    }
+    return {name: from_clips(clips) for name, clips in decodes.items()}

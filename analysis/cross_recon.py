@@ -18,9 +18,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pandas as pd
+from omegaconf import DictConfig
 from scipy.stats import binomtest
 
 from analysis._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
+from analysis.base import Written, write_json
+from analysis.clips import demo_clips, replay_arm_masks
+from analysis.sources import LMEInputs, find_lme
 
 
 @dataclass(frozen=True)
@@ -210,3 +214,81 @@ def plot_cross_recon(
         )
     )
     return save_figure(fig, data, out_dir, stem)
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = 'structure of a still frame + motion of a demo clip; heatmap vs the arm (Fig. 4)'
+
+
+find = find_lme
+
+
+def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
+    """Fig. 4 on demos: structure = a demo's first clip frame held still, motion = the clip itself.
+
+    The change is measured as |Cross-Recon − the extractor's reconstruction of the structure
+    clip|: both decode the same z_s and differ only in z_m, so the decoder's own error (blur,
+    colour shift), which |Cross-Recon − Structure input| would spread over every pixel, cancels.
+    The figure uses the same baseline (its Structure row is that reconstruction) so its heatmap,
+    trajectory and numbers agree. The fractions against the raw input and against the
+    structure-only decode are kept in the CSV for comparison.
+
+    ``mask_fraction`` compares frame by frame: the change in frame t against frame t's arm region
+    (the arm at t and at the clip's start), with a shuffled baseline that moves the whole region
+    sequence by one random shift. ``clip_mask_fraction`` is the coarser time-averaged version
+    (mean change map against every pixel the arm covers in the clip), whose large mask makes
+    chance high.
+    """
+    rng = np.random.default_rng(cfg.analysis.seed)
+    demos, windows, steps, motion, structure, dec = demo_clips(cfg, inputs)
+    masks = replay_arm_masks(demos, [e for e, _, _ in windows], inputs.data.manifest["config"]["benchmark"])
+    height, width = motion.shape[2:4]
+    rows = []
+    for b, ((e, t0, path), mask) in enumerate(zip(windows, masks)):
+        result = analyze_cross_recon(dec["structure_recon"][b], dec["cross"][b])
+        # Frame t of the cross-recon differs from the still structure clip where the arm is at t
+        # (it appears) and where it was at the clip's start (it leaves): that is frame t's arm region.
+        region = mask[t0 + steps] | mask[t0][None]
+        arm = mask[t0 + steps].any(axis=0)  # every pixel the arm covers during the clip
+        truth = demos.state(e)[t0 + steps]
+        shuffled = np.atleast_1d(_safe(shuffled_mask_baseline, result.diff, region, rng))  # [NaN]: no change
+        shuffled_clip = np.atleast_1d(_safe(shuffled_mask_baseline, result.mean_map, arm, rng))
+        row = dict(episode=e, start=t0, ee_path_px=path, mask_area=float(region.mean()),
+                   mask_fraction=_safe(mask_fraction, result.diff, region),
+                   shuffled_mean=float(shuffled.mean()), shuffled_p95=float(np.percentile(shuffled, 95)),
+                   clip_mask_area=float(arm.mean()), clip_mask_fraction=_safe(mask_fraction, result.mean_map, arm),
+                   clip_shuffled_mean=float(shuffled_clip.mean()))
+        for name, base in (("vs_input", structure[b]), ("vs_structure_only", dec["structure_only"][b])):
+            row[f"mask_fraction_{name}"] = _safe(mask_fraction, analyze_cross_recon(base, dec["cross"][b]).diff, region)
+        try:
+            error = trajectory_error(result.trajectory, truth)
+            row.update(traj_err_mean=error.mean, traj_err_max=error.max)
+        except ValueError:  # no frame changed at all: nothing to track
+            row.update(traj_err_mean=np.nan, traj_err_max=np.nan)
+        row.update(static_guess_err=float(np.linalg.norm(truth - truth[0], axis=1).mean()),
+                   centre_guess_err=float(np.linalg.norm(truth - [(width - 1) / 2, (height - 1) / 2], axis=1).mean()))
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    shown = int(np.argmax(table["ee_path_px"]))
+    figure = plot_cross_recon(dec["structure_recon"][shown], motion[shown], dec["cross"][shown], out)
+    per_demo = out / "cross_recon_demos.csv"
+    table.to_csv(per_demo, index=False)
+    metrics = {k: float(table[k].mean()) for k in table.columns if k not in ("episode", "start")}
+    metrics["n_demos"] = len(table)
+    try:
+        test = sign_test(table["mask_fraction"], table["shuffled_mean"])
+        metrics.update(beats_shuffled=test.wins / test.n, sign_test_p=test.p_value)
+    except ValueError:  # no demo changed at all: nothing to test
+        metrics.update(beats_shuffled=np.nan, sign_test_p=np.nan)
+    summary = write_json(out / "cross_recon.json", {"mean": metrics, "shown_episode": int(table["episode"][shown]),
+                                                     "baseline": "structure_recon", "lme": str(inputs.lme.path)})
+    return Written([figure.png, figure.csv, per_demo, summary], metrics)
+
+
+def _safe(fn, *args):
+    """``fn(*args)``, or NaN where the numbers are undefined (no change at all, no estimate)."""
+    try:
+        return fn(*args)
+    except ValueError:
+        return np.nan

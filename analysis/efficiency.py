@@ -11,8 +11,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+from omegaconf import DictConfig
 
 from analysis._figure import FigureFiles, new_figure, save_figure
+from analysis.base import Found, Written
+from analysis.sources import ablation_figures, finished_runs, latest_run_artifact, pretrain_of_eval
+from cowvla.errors import UserError
+from cowvla.stages.pipeline import runs_root, store_for
+
 
 FAMILY_COLORS = {"world model": "tab:blue", "latent action": "tab:orange", "ours": "tab:green"}
 THROUGHPUT_COLUMNS = ("tokens_per_s", "samples_per_s")
@@ -65,3 +71,52 @@ def plot_efficiency(df: pd.DataFrame, out_dir: str | Path, max_bubble: float = 1
         handle.set_sizes([60.0])
     ax.grid(alpha=0.3)
     return save_figure(fig, data, out_dir, stem)
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = 'pre-training throughput vs success, bubble = peak memory (Fig. 6)'
+
+
+def find(cfg: DictConfig, overrides: list[str]) -> Found:
+    """Per ablation, the latest pretrain run and the latest checkpoint eval run of a chain built on it."""
+    families = {name: figures.family for name, figures in ablation_figures().items() if figures.family}
+    ablations = list(cfg.analysis.ablations or families)
+    unknown = [a for a in ablations if a not in families]
+    if unknown:
+        raise UserError(f"analysis.ablations: {unknown[0]!r} has no place in Fig. 6 (wo_la has no pre-training to "
+                        f"time); expected some of {', '.join(families)}")
+    pretrains, evals = finished_runs(cfg, "pretrain"), finished_runs(cfg, "eval")
+    store, rows, notes = store_for(cfg), [], []
+    for name in ablations:
+        found = latest_run_artifact(cfg, pretrains, "pretrain", name)
+        if found is None:
+            notes.append(f"{name}: no finished pretrain run; skipped")
+            continue
+        pre_run, pretrain = found
+        ev_run = None
+        for _, run in evals[evals["ablation"] == name].iloc[::-1].iterrows():
+            artifact = store.get("eval", run["key"])
+            if (artifact is not None and artifact.manifest["config"]["eval"]["policy"] == "checkpoint"
+                    and pretrain_of_eval(artifact) == pretrain.key):
+                ev_run = run
+                break
+        if ev_run is None:
+            notes.append(f"{name}: no finished checkpoint eval run of a chain on pretrain {pretrain.key}; skipped")
+            continue
+        rows.append(dict(variant=name, family=families[name], tokens_per_s=pre_run.get("summary.tokens_per_s"),
+                         samples_per_s=pre_run.get("summary.samples_per_s"), success=ev_run.get("summary.success/average"),
+                         peak_mem_gb=pre_run.get("summary.peak_memory_gb"), pretrain_run=pre_run["run_id"],
+                         eval_run=ev_run["run_id"]))
+    if not rows:
+        raise UserError(f"no ablation has both a finished pretrain run and a checkpoint eval run under {runs_root(cfg)}; "
+                        "run `cowvla train +ablation=NAME` first")
+    return Found(pd.DataFrame(rows), {"runs": str(runs_root(cfg))}, notes)
+
+
+def run(cfg: DictConfig, runs: pd.DataFrame, out: Path) -> Written:
+    figure = plot_efficiency(runs, out)
+    sources = out / "efficiency_runs.csv"
+    runs.to_csv(sources, index=False)
+    metrics = {f"{k}/{r.variant}": float(getattr(r, k)) for r in runs.itertuples() for k in ("tokens_per_s", "success")}
+    return Written([figure.png, figure.csv, sources], metrics)

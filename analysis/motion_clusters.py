@@ -17,10 +17,19 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from omegaconf import DictConfig
 from sklearn.cluster import KMeans
 from sklearn.decomposition import PCA
 
 from analysis._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
+from analysis.base import Written, at_least, write_json
+from analysis.clips import clip_steps, encode, motion_features, spread_windows
+from analysis.sources import LMEInputs, find_lme
+from cowvla.data.lerobot import LeRobotDataset
+from cowvla.envs.tabletop import all_tasks
+from cowvla.errors import UserError
+from cowvla.stages.lme import load_extractor
+from cowvla.training.loop import pick_device
 
 
 @dataclass
@@ -200,3 +209,41 @@ def plot_cluster_examples(
                 show_image(axes[c, j * n_frames + f], clip[t], f"C{c + 1} clip {i} t={t}")
                 rows.append(dict(cluster=c, clip=int(i), frame=int(t)))
     return save_figure(fig, pd.DataFrame(rows), out_dir, stem)
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = 'latent-motion PCA trajectories clustered by KMeans, with example clips (appendix)'
+
+
+find = find_lme
+
+
+def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
+    """Encode ~``analysis.n_clips`` clips of the video split and cluster their motion trajectories."""
+    a = cfg.analysis
+    at_least("analysis.k", a.k, 1)
+    at_least("analysis.length", a.length, 2)
+    at_least("analysis.n_clips", a.n_clips, max(2, a.k))
+    device = pick_device(cfg.device)
+    extractor = load_extractor(inputs.lme.path, device)
+    steps = clip_steps(extractor, inputs.lme)
+    video = LeRobotDataset(inputs.data.path / "video")
+    windows = spread_windows(video.episode_lengths, int(steps[-1]) + 1, a.n_clips)
+    if len(windows) < max(2, a.k):
+        raise UserError(f"{inputs.data.path / 'video'}: only {len(windows)} clips of {steps[-1] + 1} frames; "
+                        f"need at least {max(2, a.k)} for analysis.k={a.k}")
+    clips = np.stack([video.frames(e, t + steps) for e, t in windows])  # (M, f, H, W, 3)
+    features = np.concatenate([motion_features(enc) for enc in encode(extractor, clips, device)])  # (M, f, D)
+    tasks = all_tasks()
+    labels = [tasks[i].name for i in video.task_indices[windows[:, 0]]]
+    result = cluster_motion(list(features), length=a.length, k=a.k, seed=a.seed, task_labels=labels)
+    panel_a = plot_motion_clusters(result, out)
+    panel_b = plot_cluster_examples(result, list(clips), out, seed=a.seed)
+    metrics = {"purity": result.purity, "explained_variance_pc1": float(result.explained_variance[0]),
+               "explained_variance_pc2": float(result.explained_variance[1]), "n_clips": len(clips), "k": a.k}
+    summary = write_json(out / "motion_clusters.json", {
+        **metrics, "tasks": len(set(labels)), "cluster_sizes": np.bincount(result.labels, minlength=a.k).tolist(),
+        "feature_dim": int(features.shape[-1]), "lme": str(inputs.lme.path),
+    })
+    return Written([panel_a.png, panel_a.csv, panel_b.png, panel_b.csv, summary], metrics)

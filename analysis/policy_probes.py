@@ -11,18 +11,28 @@ was given. Beyond the paper; it locates a closed-loop failure in perception or i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import torch
+from omegaconf import DictConfig
 from sklearn.linear_model import RidgeCV
 
 from analysis._figure import FigureFiles, new_figure, save_figure
+from analysis.base import Found, Written, at_least, write_json
+from analysis.sources import artifacts
+from cowvla.artifacts import Artifact
 from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, eval_seeds, get_tasks
 from cowvla.envs.tabletop.world import goal_centers
+from cowvla.errors import UserError
 from cowvla.models.vla.generation import last_hidden_states
 from cowvla.models.vla.sequences import build_action_prompt
 from cowvla.policy.vla_policy import VLAPolicy
+from cowvla.stages.finetune import load_policy
+from cowvla.stages.pipeline import store_for
+from cowvla.training.loop import pick_device
+
 
 # Probe target -> the columns of `ProbeStates.targets` it covers.
 TARGETS = {"end effector": [0, 1], "object to pick": [2, 3], "place region": [4, 5], "expert action": [6, 7]}
@@ -133,3 +143,36 @@ def plot_probes(table: pd.DataFrame, out_dir, stem: str = "policy_probes") -> Fi
     ax.legend(fontsize=7)
     ax.set_title(f"linear probes, {int(table['n_test'].iloc[0])} held-out states", fontsize=9)
     return save_figure(fig, table, out_dir, stem)
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = "linear probes of a fine-tuned policy's decision state: end effector, object, goal, action"
+
+
+def find(cfg: DictConfig, overrides: list[str]) -> Found:
+    if cfg.analysis.checkpoint is not None:
+        finetune = Artifact.at(cfg.analysis.checkpoint, "finetune", "analysis.checkpoint")
+    else:
+        every = artifacts(store_for(cfg), "finetune")
+        if not every:
+            raise UserError(f"no finetune artifact under {store_for(cfg).root}; run `cowvla train +ablation=motion_cot` "
+                            "first or pass analysis.checkpoint=DIR")
+        finetune = every[-1]
+    return Found(finetune, {"finetune": str(finetune.path)})
+
+
+def run(cfg: DictConfig, finetune: Artifact, out: Path) -> Written:
+    """Ridge probes from the policy's decision-point state (and from the frame's VQ codes) to the
+    end effector, the object to pick, the place region and the expert's action."""
+    at_least("analysis.probe_episodes", cfg.analysis.probe_episodes, 1)
+    policy = load_policy(finetune, pick_device(cfg.device))
+    # The frames must be the size the policy's tokenizer was trained on, whatever the preset now.
+    states = collect_states(policy, list(cfg.eval.suites), cfg.analysis.probe_episodes, policy.visual.config.image_size,
+                            seed=cfg.analysis.seed)
+    table = fit_probes(states)
+    figure = plot_probes(table, out)
+    metrics = {f"r2/{r.features}/{r.target}".replace(" ", "_"): r.r2 for r in table.itertuples()}
+    summary = write_json(out / "policy_probes.json", {"r2": metrics, "n_states": len(states.targets),
+                                                       "finetune": str(finetune.path)})
+    return Written([figure.png, figure.csv, summary], metrics)

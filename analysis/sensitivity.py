@@ -13,8 +13,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+from omegaconf import DictConfig
 
 from analysis._figure import FigureFiles, new_figure, save_figure
+from analysis.base import Found, Written
+from analysis.sources import SweepResults, sweep_results
+from cowvla.errors import UserError
+
 
 AVERAGE = "Average"
 
@@ -92,3 +97,28 @@ def plot_sensitivity(
         ignore_index=True,
     )
     return save_figure(fig, data[["panel", "N", "l_a", "suite", "success"]], out_dir, stem)
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = 'success vs N and l_a from the n_la_grid sweep (appendix)'
+
+
+SENSITIVITY_ROWS = {"finetune.n_keyframes": "N", "finetune.chunk_len": "l_a"}
+
+
+def find(cfg: DictConfig, overrides: list[str]) -> Found:
+    found = sweep_results(cfg, cfg.analysis.sweep or "n_la_grid", overrides)
+    missing = [k for k in SENSITIVITY_ROWS if k not in found.value.rows]
+    if missing:
+        raise UserError(f"sweep {found.value.name}: its rows {found.value.rows} lack {missing}; "
+                        "sensitivity needs a sweep over finetune.n_keyframes and finetune.chunk_len")
+    return found
+
+
+def run(cfg: DictConfig, results: SweepResults, out: Path) -> Written:
+    long = results.long.rename(columns=SENSITIVITY_ROWS)
+    figure = plot_sensitivity(long.assign(success=long["successes"] / long["n"]), out)
+    data = pd.read_csv(figure.csv)
+    average = data[data["suite"] == "Average"]
+    return Written([figure.png, figure.csv], {"best_average_success": float(average["success"].max())})

@@ -12,8 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from omegaconf import DictConfig
 
 from analysis._figure import FigureFiles, check_frames, new_figure, psnr, save_figure, show_image
+from analysis.base import Written
+from analysis.clips import demo_clips
+from analysis.sources import LMEInputs, find_lme
+
 
 COLUMNS = ("Orig.", "Recon.", "M. Recon.", "S. Recon.")
 
@@ -46,3 +51,23 @@ def plot_sm_recon(
             rows.append(dict(frame=t, panel=name, psnr_db=psnr(clip[t], original[t]), mean_abs_diff=mad))
         axes[r, 0].set_ylabel(f"t{r + 1} (frame {t})", fontsize=8)
     return save_figure(fig, pd.DataFrame(rows), out_dir, stem)
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = 'original / reconstruction / motion-only / structure-only of a clip (Fig. 3)'
+
+
+find = find_lme
+
+
+def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
+    """Fig. 3 for the demo clip whose arm moves most: its first and last frames."""
+    _, windows, _, motion, _, dec = demo_clips(cfg, inputs)
+    b = int(np.argmax([path for *_, path in windows]))
+    figure = plot_sm_recon(motion[b], dec["recon"][b], dec["motion_only"][b], dec["s_recon"][b], out, frames=(0, -1))
+    data = pd.read_csv(figure.csv)
+    metrics = {f"psnr_db/{panel}": float(v) for panel, v in data.groupby("panel")["psnr_db"].mean().items()
+               if panel != "Orig."}
+    metrics["episode"] = windows[b][0]
+    return Written([figure.png, figure.csv], metrics)

@@ -9,14 +9,17 @@ to make it, so ``cowvla analyze`` on an empty ``paths.root`` exits 2 and writes 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 from omegaconf import DictConfig
 
+from analysis.base import Found
 from cowvla.artifacts import MANIFEST, Artifact, ArtifactStore
 from cowvla.errors import UserError
 from cowvla.stages.pipeline import runs_root, store_for
+from cowvla.stages.sweeps import load_sweep, results_table
 from cowvla.tracking.registry import load_runs
 
 
@@ -79,3 +82,41 @@ def pretrain_of_eval(eval_artifact: Artifact) -> str | None:
     finetune_key = manifest.get("inputs", {}).get("finetune") or manifest.get("config", {}).get("checkpoint_key")
     finetune = store.get("finetune", finetune_key) if finetune_key else None
     return None if finetune is None else finetune.manifest.get("inputs", {}).get("pretrain")
+
+
+@dataclass
+class LMEInputs:
+    lme: Artifact
+    data: Artifact
+
+
+def find_lme(cfg: DictConfig, overrides: list[str]) -> Found:
+    lme = vidtwin_lme(cfg)
+    data = lme.input("data")
+    return Found(LMEInputs(lme, data), {"lme": str(lme.path), "data": str(data.path)})
+
+
+@dataclass
+class SweepResults:
+    name: str
+    rows: list[str]
+    long: pd.DataFrame  # row keys, suite, successes, n
+
+
+def sweep_results(cfg: DictConfig, name: str, overrides: list[str]) -> Found:
+    spec = load_sweep(name)
+    if "optuna" in spec:
+        raise UserError(f"sweep {name}: an Optuna study has no fixed grid to tabulate; expected a points or grid sweep")
+    long = results_table(name, spec, overrides)
+    if long.empty:
+        raise UserError(f"sweep {name}: no finished run under {Path(cfg.paths.root) / cfg.paths.artifacts}; "
+                        f"run `cowvla sweep {name} -m` first (with the same overrides)")
+    return Found(SweepResults(name, list(spec.rows), long), {"sweep": name})
+
+
+def ablation_figures() -> dict:
+    """Ablation name → its ``figures`` config (which paper figures it takes part in, and how)."""
+    from cowvla.config.compose import compose
+    from cowvla.paths import ablation_names
+
+    return {name: compose([f"ablation={name}"]).figures for name in ablation_names()}

@@ -16,6 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from omegaconf import DictConfig
+
+from analysis.base import Found, Written
+from analysis.sources import SweepResults, sweep_results
+from cowvla.errors import UserError
+from cowvla.paths import sweep_names
+
 
 AVERAGE = "Average"
 MISSING = "–"
@@ -174,3 +181,21 @@ def write_table(
     files.md.write_text(to_markdown(table, digits, ci_digits, headers))
     files.tex.write_text(to_latex(table, digits, ci_digits, headers))
     return files
+
+
+# --- cowvla analyze ----------------------------------------------------------------------
+
+DESCRIPTION = 'paper-shaped success table of a sweep, CSV/Markdown/LaTeX (Tables 3-6)'
+
+
+def find(cfg: DictConfig, overrides: list[str]) -> Found:
+    if cfg.analysis.sweep is None:
+        raise UserError(f"tables: name a sweep with analysis.sweep=NAME, one of {', '.join(sweep_names())}")
+    return sweep_results(cfg, cfg.analysis.sweep, overrides)
+
+
+def run(cfg: DictConfig, results: SweepResults, out: Path) -> Written:
+    table = success_table(results.long, row_keys=results.rows)
+    files = write_table(table, out, results.name)
+    metrics = {"rows": len(table.keys), "best_average": float(table.rate["Average"].max())}
+    return Written([files.csv, files.md, files.tex], metrics)

@@ -12,3 +12,4 @@ finetune:
   use_query: false
   lambda1: 0.0
   lambda2: 0.0
+figures: {family: latent action}

@@ -8,3 +8,4 @@ pretrain:
 finetune:
   lambda1: 0.1
   lambda2: 0.0
+figures: {family: ours, future_frames: true}

@@ -8,3 +8,5 @@ pretrain:
 finetune:
   lambda1: 0.0
   lambda2: 0.0
+# Fig. 6: a compact latent of the clip without our co-fine-tuning terms sits with the latent actions.
+figures: {family: latent action}

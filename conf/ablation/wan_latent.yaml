@@ -11,3 +11,5 @@ pretrain:
 finetune:
   lambda1: 0.1
   lambda2: 0.0
+# Fig. 6: our recipe with another extractor.
+figures: {family: ours}

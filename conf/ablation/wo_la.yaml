@@ -9,3 +9,4 @@ finetune:
   use_query: false
   lambda1: 0.0
   lambda2: 0.0
+# No pre-training, hence no throughput to plot: not in Fig. 6.

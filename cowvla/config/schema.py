@@ -182,6 +182,14 @@ class AnalysisConf:
 
 
 @dataclass
+class FiguresConf:
+    """Where a variant appears in the paper's figures; an ablation file declares it."""
+
+    family: Optional[str] = None  # its group in Fig. 6 (efficiency); None: not in that chart
+    future_frames: bool = False  # a row of Fig. 5 (future frames) by default
+
+
+@dataclass
 class CowvlaConf:
     experiment: str = MISSING
     ablation: Optional[str] = None  # set by the ablation file, if any
@@ -200,6 +208,7 @@ class CowvlaConf:
     paths: PathsConf = field(default_factory=PathsConf)
     stages: StagesConf = field(default_factory=StagesConf)
     analysis: AnalysisConf = field(default_factory=AnalysisConf)
+    figures: FiguresConf = field(default_factory=FiguresConf)
     # Model family configs (sizes), set by the preset; validated by each family's dataclass.
     model: Any = field(default_factory=dict)
     sweep: Any = field(default_factory=dict)

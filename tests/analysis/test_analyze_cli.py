@@ -18,7 +18,7 @@ import pytest
 import torch
 
 from analysis.clips import evenly, most_moving_start, replay_arm_masks, spread_windows
-from analysis.commands import future_prompt
+from analysis.future_frames import future_prompt
 from analysis.registry import ANALYSES
 from cowvla.artifacts import ArtifactStore, write_json_atomic
 from cowvla.commands.analyze import run as analyze_command
@@ -62,7 +62,7 @@ def test_unknown_analysis_exits_2_listing_the_choices(tmp_path):
     "args, expected",
     [
         ([], "name an analysis"),
-        (["future-frames"], "no pretrain run of univla_style, cot_vla_style, motion_cot"),
+        (["future-frames"], "no pretrain run of cot_vla_style, motion_cot, univla_style"),
         (["efficiency"], "no ablation has both a finished pretrain run and a checkpoint eval run"),
         (["efficiency", "analysis.ablations=[wo_la]"], "'wo_la' has no place in Fig. 6"),
         (["tables"], "analysis.sweep=NAME"),
