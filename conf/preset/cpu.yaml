@@ -2,8 +2,9 @@
 # Default laptop size: the paper's structure and values (f=16, N=2, l_a=10, lambdas) at
 # 64x64 pixels with tiny models, trained for CPU minutes on the built-in benchmark.
 preset: cpu
-# --- model sizes (generated from the model families' dataclass presets) ---
+# --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
+  # Narrow full-resolution levels: they dominate CPU time.
   vq:
     image_size: ${benchmark.image_size}
     block_out_channels: [16, 32, 64, 64]
@@ -21,6 +22,11 @@ model:
     codebook_init: data
     dead_code_threshold_ratio: 0.1
     usage_decay: 0.9
+  # 64 / (4 * 2) = 8 -> z_s 4x1x8x8, z_m^h/w 8x16x4, D_m = 1024. Two departures from the paper,
+  # without which a few CPU minutes of training give a motion latent whose swap moves nothing
+  # in the arm region (docs/results.md): one query (paper 16; with more, the structure latent
+  # carries the arm's motion itself) and posterior means decoded (VidTwin samples; at KL weight
+  # 1e-6 the log-variance stays near 0, so a sample is unit noise over close motion means).
   vidtwin:
     image_size: ${benchmark.image_size}
     num_frames: ${lme.clip_len}
@@ -45,6 +51,7 @@ model:
     sample_posterior: false
     logvar_min: -30.0
     logvar_max: 20.0
+  # Wan's 4 levels at width 8: 64 px -> 8x8 latent, 17 frames -> 5 latent frames, D = 4*5*8*8 = 1280.
   wan:
     image_size: ${benchmark.image_size}
     num_frames: ${lme.clip_len}
@@ -54,6 +61,7 @@ model:
     num_res_blocks: 1
     temporal_downsample: [false, true, true]
     sample_posterior: true
+  # A 64-wide PatchGAN on every frame makes a CPU step ~4x dearer and helps only late: off on CPU.
   vae_loss: {rec_loss: l1, perceptual_weight: 0.0, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.0,
     disc_start: 0, disc_layers: 3, disc_channels: 64, adaptive_weight_max: 10000.0, adaptive_weight_eps: 0.0001,
     kl_weight: 1.0e-06}
@@ -63,6 +71,7 @@ model:
   villa_x: {image_size: '${benchmark.image_size}', patch_size: 8, channels: 3, width: 64, heads: 4, mlp_ratio: 4,
     encoder_depth: 2, decoder_depth: 2, n_tokens: 4, codebook_size: 32, code_dim: 16, vq_decay: 0.8, commitment_weight: 0.25,
     dead_code_threshold_ratio: 0.1, max_frames: 8}
+  # 4 layers, width 128: trainable on a laptop CPU.
   vla:
     backbone: {arch: llama, hidden_size: 128, num_layers: 4, num_heads: 4, num_kv_heads: 4, intermediate_size: 256,
       max_position_embeddings: 1024, rope_theta: 10000.0, rms_norm_eps: 1.0e-06, initializer_range: 0.02, attention_dropout: 0.0,

@@ -23,7 +23,7 @@ finetune:
   curve_episodes_per_task: 1
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 eval: {episodes_per_task: 1, batch_size: 40, n_videos: 1}
-# --- model sizes (generated from the model families' dataclass presets) ---
+# --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
   vq:
     image_size: ${benchmark.image_size}
@@ -42,6 +42,8 @@ model:
     codebook_init: data
     dead_code_threshold_ratio: 0.1
     usage_decay: 0.9
+  # 32 / (4 * 2) = 4. Keeps two queries and posterior sampling so the smoke chain runs the
+  # paper's code paths.
   vidtwin:
     image_size: ${benchmark.image_size}
     num_frames: ${lme.clip_len}
@@ -75,6 +77,7 @@ model:
     num_res_blocks: 1
     temporal_downsample: [true, true]
     sample_posterior: true
+  # Exercises every term that needs no downloaded weights.
   vae_loss: {rec_loss: l1, perceptual_weight: 0.0, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.05,
     disc_start: 0, disc_layers: 2, disc_channels: 8, adaptive_weight_max: 10000.0, adaptive_weight_eps: 0.0001,
     kl_weight: 1.0e-06}
@@ -84,6 +87,7 @@ model:
   villa_x: {image_size: '${benchmark.image_size}', patch_size: 8, channels: 3, width: 64, heads: 4, mlp_ratio: 4,
     encoder_depth: 2, decoder_depth: 2, n_tokens: 4, codebook_size: 32, code_dim: 16, vq_decay: 0.8, commitment_weight: 0.25,
     dead_code_threshold_ratio: 0.1, max_frames: 8}
+  # The smallest decoder that still exercises every code path.
   vla:
     backbone: {arch: llama, hidden_size: 32, num_layers: 2, num_heads: 2, num_kv_heads: 1, intermediate_size: 64,
       max_position_embeddings: 512, rope_theta: 10000.0, rms_norm_eps: 1.0e-06, initializer_range: 0.02, attention_dropout: 0.0,

@@ -27,13 +27,13 @@ from cowvla.data.lerobot import LeRobotDataset, write_dataset
 from cowvla.envs.tabletop import collect_episodes, get_task
 from cowvla.errors import UserError
 from cowvla.stages.data import split_seed
-from cowvla.models.lme.config import lme_config
 from cowvla.models.lme.vidtwin import LatentMotionExtractor
 from cowvla.models.vla.sequences import build_multiframe_pretrain, build_pretrain
 from cowvla.stages.base import MODEL_DIR
 from cowvla.stages.pipeline import plan_keys
 from cowvla.tokenizers.vocab import VocabLayout
 from tests.conftest import run_cli
+from tests.presets import lme_config
 
 BENCHMARK = {"seed": 0, "perturb_prob": 0.3}  # the slice of the data config the analyses read
 

@@ -5,22 +5,22 @@ import pandas as pd
 import torch
 
 from cowvla.evaluation import evaluate
-from cowvla.models.vla import VLADecoder, smoke
-from cowvla.models.vq.config import VQConfig
+from cowvla.models.vla import VLADecoder
 from cowvla.models.vq.model import VisualTokenizer
 from cowvla.policy.learning_curve import LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
+from tests.presets import vla_config, vq_config
 from cowvla.tokenizers.fast import FastTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
 
 
 def _curve(tmp_path, every=2):
     torch.manual_seed(0)
-    visual = VisualTokenizer(VQConfig.preset("smoke"))
+    visual = VisualTokenizer(vq_config("smoke"))
     chunks = np.random.default_rng(0).uniform(-1, 1, (64, 10, 3))
     fast = FastTokenizer.fit(chunks, vocab_size=300)
     layout = VocabLayout(text_size=16, visual_size=visual.config.codebook_size, action_size=fast.vocab_size)
-    config = smoke()
+    config = vla_config("smoke")
     config.image_tokens = visual.tokens_per_image
     policy = VLAPolicy(VLADecoder(config, layout), visual, fast, lambda instruction: [1, 2, 3], 2, 10, True)
     policy.decoder.train()  # as during fine-tuning

@@ -1,6 +1,6 @@
 """Latent motion extractor (VidTwin-style structure/motion VAE, paper §3.2) and the Wan 2.1 VAE baseline."""
 
-from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig, lme_config, vae_loss_config, wan_config
+from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig
 from cowvla.models.lme.distributions import DiagonalGaussian
 from cowvla.models.lme.losses import PatchDiscriminator, VAELoss
 from cowvla.models.lme.lpips import LPIPS
@@ -21,7 +21,4 @@ __all__ = [
     "WanEncoding",
     "WanOutput",
     "WanVAE",
-    "lme_config",
-    "vae_loss_config",
-    "wan_config",
 ]

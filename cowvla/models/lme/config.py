@@ -2,11 +2,9 @@
 
 Every hyperparameter of ``vidtwin.py``, ``wan.py`` and ``losses.py`` lives in one of these
 dataclasses; the field names are the config keys (``model.vidtwin.*``, ``model.wan.*``,
-``model.vae_loss.*``). Presets (``paper``, ``cpu``, ``smoke``) are factory functions:
-``lme_config("paper")``, ``wan_config("cpu")``, ``vae_loss_config("smoke")``; overrides are
-keyword arguments, e.g. ``lme_config("cpu", num_frames=8)``.
+``model.vae_loss.*``); their sizes per preset live in ``conf/preset/*.yaml``.
 
-The ``paper`` LME preset reproduces the shapes of the paper's Implementation Details (§4.2):
+The ``paper`` preset reproduces the shapes of the paper's Implementation Details (§4.2):
 224×224 clips of f = 16 frames, z_s of 4×16×7×7, z_m^h and z_m^w of 8×16×7, D_m = 1792.
 Its widths follow the released VidTwin config ``vidtwin_structure_7_7_8_dynamics_7_8.yaml``
 where our architecture has the same part (Q-Former, structure and motion branches); the
@@ -16,7 +14,6 @@ encoder/decoder are convolutional here (see ``vidtwin.py``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
 
 
 def _check_groups(name: str, channels: int, groups: int) -> None:
@@ -255,72 +252,3 @@ class VAELossConfig:
                 f"loss weights must be >= 0, got perceptual_weight={self.perceptual_weight}, "
                 f"gan_weight={self.gan_weight}, kl_weight={self.kl_weight}"
             )
-
-
-_LME_PRESETS: dict[str, dict[str, Any]] = {
-    # 224 / (4 · 2²) = 14 = VidTwin's 14×14 patch grid; one stride-2 block per branch → 7×7.
-    # d_s = 4 as the paper states (the released VidTwin config has expect_ch = 8).
-    "paper": dict(
-        image_size=224, num_frames=16, patch_size=4, channels=(128, 256, 512), num_res_blocks=2,
-        norm_groups=32, latent_channels=768, num_queries=16, qformer_dim=64, qformer_layers=6,
-        qformer_heads=8, qformer_ffn_dim=768, qformer_cross_every=2, structure_channels=128,
-        structure_down_blocks=1, structure_latent_channels=4, motion_down_blocks=1, motion_latent_channels=8,
-        sample_posterior=True,
-    ),
-    # 64 / (4 · 2) = 8 → z_s 4×1×8×8, z_m^h/w 8×16×4, D_m = 1024. Two departures from the paper,
-    # without which a few CPU minutes of training give a motion latent whose swap moves nothing
-    # in the arm region (docs/results.md):
-    # - one query (paper 16): with more, the structure latent carries the arm's motion itself;
-    # - posterior means decoded (VidTwin samples): at KL weight 1e-6 the log-variance stays
-    #   near 0, so a sample is unit noise over motion means that differ by ~0.1 between clips.
-    "cpu": dict(),
-    # 32 / (4 · 2) = 4 → z_s 2×2×2×2, z_m^h/w 2×4×2, D_m = 32. Keeps two queries and posterior
-    # sampling so the smoke chain runs the paper's code paths.
-    "smoke": dict(
-        image_size=32, num_frames=4, patch_size=4, channels=(16, 32), num_res_blocks=1, norm_groups=4,
-        latent_channels=32, num_queries=2, qformer_dim=16, qformer_layers=1, qformer_heads=2, qformer_ffn_dim=32,
-        structure_channels=16, structure_down_blocks=1, structure_latent_channels=2, motion_down_blocks=1,
-        motion_latent_channels=2, sample_posterior=True,
-    ),
-}
-
-_WAN_PRESETS: dict[str, dict[str, Any]] = {
-    # The released Wan 2.1 VAE architecture (diffusers defaults), at the paper's 224 px.
-    "paper": dict(image_size=224, num_frames=17, base_dim=96, z_dim=16, dim_mult=(1, 2, 4, 4), num_res_blocks=2,
-                  temporal_downsample=(False, True, True)),
-    # Wan's 4 levels at width 8: 64 px → 8×8 latent, 17 frames → 5 latent frames, D = 4·5·8·8 = 1280.
-    "cpu": dict(),
-    "smoke": dict(image_size=32, num_frames=5, base_dim=8, z_dim=2, dim_mult=(1, 2, 2), num_res_blocks=1,
-                  temporal_downsample=(True, True)),
-}
-
-_LOSS_PRESETS: dict[str, dict[str, Any]] = {
-    # VidTwin's released loss weights, with the paper's KL weight; λ_p > 0 needs LPIPS paths.
-    "paper": dict(rec_loss="l1", perceptual_weight=0.05, gan_weight=0.05, disc_start=20001, kl_weight=1e-6),
-    # A 64-wide PatchGAN on every frame makes a CPU step ~4× dearer and helps only late; off on CPU.
-    "cpu": dict(rec_loss="l1", perceptual_weight=0.0, gan_weight=0.0, kl_weight=1e-6),
-    # Exercises every term that needs no downloaded weights.
-    "smoke": dict(rec_loss="l1", perceptual_weight=0.0, gan_weight=0.05, disc_start=0, disc_layers=2,
-                  disc_channels=8, kl_weight=1e-6),
-}
-
-
-def _preset(table: dict[str, dict[str, Any]], cls: Callable[..., Any], name: str, overrides: dict[str, Any]) -> Any:
-    if name not in table:
-        raise ValueError(f"unknown preset {name!r}; choose one of {sorted(table)}")
-    return cls(**{**table[name], **overrides})
-
-
-def lme_config(preset: str = "cpu", **overrides: Any) -> LMEConfig:
-    """The LME config of a preset (``paper``, ``cpu``, ``smoke``) with keyword overrides."""
-    return _preset(_LME_PRESETS, LMEConfig, preset, overrides)
-
-
-def wan_config(preset: str = "cpu", **overrides: Any) -> WanConfig:
-    """The Wan baseline config of a preset (``paper``, ``cpu``, ``smoke``) with keyword overrides."""
-    return _preset(_WAN_PRESETS, WanConfig, preset, overrides)
-
-
-def vae_loss_config(preset: str = "cpu", **overrides: Any) -> VAELossConfig:
-    """The VAE loss config of a preset (``paper``, ``cpu``, ``smoke``) with keyword overrides."""
-    return _preset(_LOSS_PRESETS, VAELossConfig, preset, overrides)

@@ -187,7 +187,7 @@ class LatentMotionExtractor(Pretrained, nn.Module):
     """The LME: ``encode`` / ``decode`` / part-wise decoding / cross-reconstruction.
 
     Parameters:
-        config: an :class:`LMEConfig` (see ``lme_config`` for the presets).
+        config: an :class:`LMEConfig` (sizes per preset: ``model.vidtwin`` in ``conf/preset/*.yaml``).
     """
 
     config_class = LMEConfig

@@ -1,6 +1,6 @@
 """The unified VLA decoder: config, model with motion query, sequence layouts, decoding (paper §3)."""
 
-from cowvla.models.vla.config import LOSS_GROUPS, BackboneConfig, VLAConfig, cpu, paper, paper_layout, smoke
+from cowvla.models.vla.config import LOSS_GROUPS, BackboneConfig, VLAConfig, paper_layout
 from cowvla.models.vla.decoder import VLADecoder, VLAOutput
 from cowvla.models.vla.generation import (
     GeneratedTokens,
@@ -19,7 +19,7 @@ from cowvla.models.vla.sequences import (
 )
 
 __all__ = [
-    "LOSS_GROUPS", "BackboneConfig", "VLAConfig", "cpu", "paper", "paper_layout", "smoke",
+    "LOSS_GROUPS", "BackboneConfig", "VLAConfig", "paper_layout",
     "VLADecoder", "VLAOutput", "GeneratedTokens", "generate_action_chunks", "generate_visual_tokens",
     "predict_latent", "Sequence", "build_action_prompt", "build_finetune", "build_latent_action_pretrain",
     "build_multiframe_pretrain", "build_pretrain", "collate",

@@ -148,45 +148,6 @@ class VLAConfig:
             raise ValueError(f"latent_head_depth must be >= 1, got {self.latent_head_depth}")
 
 
-# Presets ---------------------------------------------------------------------------------
-def smoke() -> VLAConfig:
-    """The smallest decoder that still exercises every code path (unit tests)."""
-    return VLAConfig(
-        backbone=BackboneConfig(
-            hidden_size=32, num_layers=2, num_heads=2, num_kv_heads=1, intermediate_size=64,
-            max_position_embeddings=512,
-        ),
-        latent_dim=16,
-        latent_head_hidden=32,
-        cell_embedding=True,
-        image_tokens=16,  # the smoke VQ grid (32 px / 8)
-    )
-
-
-def cpu() -> VLAConfig:
-    """The built-in benchmark's decoder: 4 layers, width 128, trainable on a laptop CPU."""
-    return VLAConfig(backbone=BackboneConfig(), latent_dim=64, latent_head_hidden=256, cell_embedding=True,
-                     image_tokens=64)  # the cpu VQ grid (64 px / 8)
-
-
-def paper() -> VLAConfig:
-    """Emu3-8.5B-shaped backbone (paper: UniVLA design on Emu3) with D_m = 1792.
-
-    Emu3's language model is a Llama-style decoder: width 4096, 32 layers, 32 heads with 8
-    key/value heads, SwiGLU width 14336, rotary base 1e6, 9216 positions. Build it on the meta
-    device to count parameters without allocating: ``with torch.device("meta"): ...``.
-    """
-    return VLAConfig(
-        backbone=BackboneConfig(
-            arch="llama", hidden_size=4096, num_layers=32, num_heads=32, num_kv_heads=8,
-            intermediate_size=14336, max_position_embeddings=9216, rope_theta=1.0e6,
-            rms_norm_eps=1e-5,
-        ),
-        latent_dim=1792,
-        latent_head_hidden=4096,
-    )
-
-
 def paper_layout() -> VocabLayout:
     """Vocabulary at the paper's scale: Emu3's text vocabulary (the Qwen tokenizer, 151,643
     ids) and its 32,768-code VQ tokenizer, plus a 1,024-token FAST vocabulary of its own range

@@ -1,6 +1,6 @@
-"""Configuration of the visual tokenizer (a VQGAN-style ``diffusers.VQModel``) and its presets.
+"""Configuration of the visual tokenizer (a VQGAN-style ``diffusers.VQModel``).
 
-Presets (``VQConfig.preset(name)``):
+Its sizes per preset live in ``conf/preset/*.yaml`` (``model.vq``):
 
 | preset | image | downsampling | grid | tokens/frame | codebook |
 |---|---|---|---|---|---|
@@ -15,7 +15,7 @@ Emu3's temporal layers are not reproduced: frames are tokenized one at a time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 RECONSTRUCTION_LOSSES = ("l1", "mse")
 NORM_TYPES = ("group", "spatial")
@@ -111,34 +111,3 @@ class VQConfig:
     @property
     def tokens_per_image(self) -> int:
         return self.grid_size**2
-
-    @classmethod
-    def preset(cls, name: str, **overrides) -> "VQConfig":
-        if name not in PRESETS:
-            raise KeyError(f"unknown VQ preset {name!r}; expected one of {sorted(PRESETS)}")
-        return replace(PRESETS[name], **overrides)
-
-
-PRESETS: dict[str, VQConfig] = {
-    "smoke": VQConfig(),
-    "cpu": VQConfig(
-        image_size=64,
-        block_out_channels=(16, 32, 64, 64),  # narrow full-resolution levels: they dominate CPU time
-        latent_channels=16,
-        vq_embed_dim=16,
-        codebook_size=512,
-        norm_num_groups=8,
-        mid_block_add_attention=True,
-    ),
-    "paper": VQConfig(
-        image_size=256,
-        block_out_channels=(128, 256, 256, 512),
-        layers_per_block=2,
-        latent_channels=4,
-        vq_embed_dim=4,
-        codebook_size=32768,
-        norm_num_groups=32,
-        mid_block_add_attention=True,
-        norm_type="spatial",
-    ),
-}

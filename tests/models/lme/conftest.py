@@ -7,7 +7,8 @@ from typing import Callable
 import pytest
 import torch
 
-from cowvla.models.lme import LatentMotionExtractor, lme_config
+from cowvla.models.lme import LatentMotionExtractor
+from tests.presets import lme_config
 
 
 def moving_square_clips(batch: int, frames: int, size: int = 32, side: int = 8, seed: int = 0) -> torch.Tensor:

@@ -7,8 +7,9 @@ import math
 import pytest
 import torch
 
-from cowvla.models.lme import LPIPS, DiagonalGaussian, LatentMotionExtractor, VAELoss, lme_config, vae_loss_config
+from cowvla.models.lme import LPIPS, DiagonalGaussian, LatentMotionExtractor, VAELoss
 from cowvla.models.lme.losses import adaptive_weight, hinge_d_loss
+from tests.presets import lme_config, vae_loss_config
 
 
 def test_gaussian_kl_closed_form():

@@ -6,7 +6,8 @@ import pytest
 import torch
 from torch import nn
 
-from cowvla.models.lme import LatentMotionExtractor, LMEConfig, VAELoss, lme_config, vae_loss_config
+from cowvla.models.lme import LatentMotionExtractor, LMEConfig, VAELoss
+from tests.presets import lme_config, vae_loss_config
 
 
 def _meta_forward(config: LMEConfig):
@@ -119,8 +120,6 @@ def test_config_reports_offending_values():
         lme_config("cpu", image_size=60)
     with pytest.raises(ValueError, match=r"num_queries=17 must lie in \[1, num_frames=16\]"):
         lme_config("cpu", num_queries=17)
-    with pytest.raises(ValueError, match="unknown preset 'huge'"):
-        lme_config("huge")
     assert lme_config("cpu", channels=[64, 128]).channels == (64, 128)  # YAML lists become tuples
 
 

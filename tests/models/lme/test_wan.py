@@ -7,7 +7,8 @@ import math
 import pytest
 import torch
 
-from cowvla.models.lme import VAELoss, WanVAE, vae_loss_config, wan_config
+from cowvla.models.lme import VAELoss, WanVAE
+from tests.presets import vae_loss_config, wan_config
 
 
 @pytest.fixture

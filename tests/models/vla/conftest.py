@@ -3,8 +3,9 @@
 import pytest
 import torch
 
-from cowvla.models.vla import VLADecoder, smoke
+from cowvla.models.vla import VLADecoder
 from cowvla.tokenizers.vocab import VocabLayout
+from tests.presets import vla_config
 
 
 @pytest.fixture
@@ -15,4 +16,4 @@ def layout() -> VocabLayout:
 @pytest.fixture
 def model(layout) -> VLADecoder:
     torch.manual_seed(0)
-    return VLADecoder(smoke(), layout).eval()
+    return VLADecoder(vla_config("smoke"), layout).eval()

@@ -17,13 +17,11 @@ from cowvla.models.vla import (
     build_multiframe_pretrain,
     build_pretrain,
     collate,
-    cpu,
-    paper,
     paper_layout,
-    smoke,
 )
+from tests.presets import vla_config
 
-D = smoke().latent_dim
+D = vla_config("smoke").latent_dim
 
 
 def _finetune_batch(layout, seed=0, B=3):
@@ -162,7 +160,7 @@ def test_few_steps_reduce_loss(model, layout):
 
 def test_paper_preset_on_meta_device():
     with torch.device("meta"):
-        model = VLADecoder(paper(), paper_layout())
+        model = VLADecoder(vla_config("paper"), paper_layout())
     n = model.num_parameters()
     assert 8.3e9 < n < 8.7e9  # Emu3-8.5B-shaped
     assert all(p.is_meta for p in model.parameters())
@@ -170,12 +168,12 @@ def test_paper_preset_on_meta_device():
 
 
 def test_cpu_preset_builds(layout):
-    model = VLADecoder(cpu(), layout)
+    model = VLADecoder(vla_config("cpu"), layout)
     assert model.lm.config.hidden_size == 128 and model.lm.config.num_hidden_layers == 4
 
 
 def test_qwen2_backbone(layout):
-    config = smoke()
+    config = vla_config("smoke")
     config.backbone = dataclasses.replace(config.backbone, arch="qwen2")
     model = VLADecoder(config, layout)
     assert model.lm.config.model_type == "qwen2"
@@ -188,7 +186,7 @@ def test_pretrained_checkpoint_is_loaded_and_resized(tmp_path, layout):
     hf = LlamaForCausalLM(LlamaConfig(vocab_size=50, hidden_size=32, num_hidden_layers=1, num_attention_heads=2,
                                       num_key_value_heads=2, intermediate_size=64))
     hf.save_pretrained(tmp_path)
-    config = smoke()
+    config = vla_config("smoke")
     config.backbone = BackboneConfig(pretrained=str(tmp_path))  # default sizes ignored
     model = VLADecoder(config, layout)
     assert model.lm.config.vocab_size == layout.size
@@ -209,7 +207,7 @@ def test_pretrained_dtype(tmp_path, layout, dtype, expected):
     hf = LlamaForCausalLM(LlamaConfig(vocab_size=30, hidden_size=16, num_hidden_layers=1, num_attention_heads=2,
                                       num_key_value_heads=2, intermediate_size=32))
     hf.to(torch.bfloat16).save_pretrained(tmp_path)
-    config = smoke()
+    config = vla_config("smoke")
     config.backbone = BackboneConfig(pretrained=str(tmp_path), dtype=dtype)
     model = VLADecoder(config, layout)
     assert {p.dtype for p in model.parameters()} == {expected}
@@ -233,7 +231,7 @@ def test_config_from_mapping_and_checks():
 
 def test_cell_embedding_marks_where_a_code_sits(layout):
     """The same code in two cells of an image gets two embeddings; cells restart each image."""
-    config = smoke()
+    config = vla_config("smoke")
     model = VLADecoder(config, layout)
     g = config.image_tokens
     code = layout.to_global("visual", [3]).item()

@@ -1,10 +1,10 @@
-"""Visual tokenizer presets and config checks."""
+"""Visual tokenizer sizes of the presets, and config checks."""
 
 from __future__ import annotations
 
 import pytest
 
-from cowvla.models.vq import PRESETS, VQConfig
+from tests.presets import vq_config
 
 
 @pytest.mark.parametrize(
@@ -12,17 +12,15 @@ from cowvla.models.vq import PRESETS, VQConfig
     [("smoke", 32, 4, 64), ("cpu", 64, 8, 512), ("paper", 256, 32, 32768)],
 )
 def test_preset_grids(name, image, grid, codebook):
-    cfg = VQConfig.preset(name)
+    cfg = vq_config(name)
     assert (cfg.image_size, cfg.grid_size, cfg.tokens_per_image, cfg.codebook_size) == (image, grid, grid**2, codebook)
     assert cfg.downsampling == 8
 
 
 def test_preset_overrides_and_yaml_lists():
-    cfg = VQConfig.preset("cpu", codebook_size=256, block_out_channels=[8, 16])
+    cfg = vq_config("cpu", codebook_size=256, block_out_channels=[8, 16])
     assert cfg.codebook_size == 256 and cfg.block_out_channels == (8, 16) and cfg.grid_size == 32
-    assert PRESETS["cpu"].codebook_size == 512
-    with pytest.raises(KeyError, match="unknown VQ preset"):
-        VQConfig.preset("huge")
+    assert vq_config("cpu").codebook_size == 512
 
 
 @pytest.mark.parametrize(
@@ -42,4 +40,4 @@ def test_preset_overrides_and_yaml_lists():
 )
 def test_invalid_configs_report_the_offending_values(overrides, message):
     with pytest.raises(ValueError, match=message):
-        VQConfig.preset("smoke", **overrides)
+        vq_config("smoke", **overrides)

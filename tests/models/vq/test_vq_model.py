@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from cowvla.models.vq import IMAGES, VisualTokenizer, VQConfig, codebook_usage
+from cowvla.models.vq import IMAGES, VisualTokenizer, codebook_usage
+from tests.presets import vq_config
 
 
 def tiny_images(n: int, size: int = 32, seed: int = 0) -> torch.Tensor:
@@ -27,7 +28,7 @@ def is_row_of(vectors: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
 @pytest.fixture
 def model() -> VisualTokenizer:
     torch.manual_seed(0)
-    return VisualTokenizer(VQConfig.preset("smoke")).eval()
+    return VisualTokenizer(vq_config("smoke")).eval()
 
 
 def test_encode_decode_shapes_and_ranges(model):
@@ -66,7 +67,7 @@ def test_bad_inputs_are_rejected(model):
 
 def test_a_few_steps_reduce_the_loss():
     torch.manual_seed(0)
-    model = VisualTokenizer(VQConfig.preset("smoke")).train()
+    model = VisualTokenizer(vq_config("smoke")).train()
     batch = {IMAGES: tiny_images(8)}
     opt = torch.optim.Adam(model.parameters(), lr=3e-4)
     losses = []
@@ -83,7 +84,7 @@ def test_a_few_steps_reduce_the_loss():
 
 def test_codebook_is_initialised_from_encoder_outputs():
     torch.manual_seed(0)
-    model = VisualTokenizer(VQConfig.preset("smoke")).train()
+    model = VisualTokenizer(vq_config("smoke")).train()
     images = tiny_images(8)
     assert not model.codebook_initialised
     with torch.no_grad():
@@ -100,7 +101,7 @@ def test_codebook_is_initialised_from_encoder_outputs():
 
 def test_dead_codes_are_restarted_from_the_batch():
     torch.manual_seed(0)
-    model = VisualTokenizer(VQConfig.preset("smoke", codebook_init="uniform")).train()
+    model = VisualTokenizer(vq_config("smoke", codebook_init="uniform")).train()
     images = tiny_images(8)
     with torch.no_grad():
         model.vq.quantize.embedding.weight[1:] = 100.0  # unreachable codes
@@ -114,12 +115,12 @@ def test_dead_codes_are_restarted_from_the_batch():
 
 def test_state_dict_round_trip_keeps_ids():
     torch.manual_seed(0)
-    model = VisualTokenizer(VQConfig.preset("smoke")).train()
+    model = VisualTokenizer(vq_config("smoke")).train()
     images = tiny_images(4)
     with torch.no_grad():
         model(images)  # initialise the codebook
     torch.manual_seed(1)
-    other = VisualTokenizer(VQConfig.preset("smoke"))
+    other = VisualTokenizer(vq_config("smoke"))
     other.load_state_dict(model.state_dict())
     assert other.codebook_initialised
     assert torch.equal(other.eval().encode_ids(images), model.eval().encode_ids(images))
@@ -127,7 +128,7 @@ def test_state_dict_round_trip_keeps_ids():
 
 def test_spatial_norm_decoder_trains():
     torch.manual_seed(0)
-    cfg = VQConfig.preset("smoke", norm_type="spatial", block_out_channels=(32, 32, 32, 32), reconstruction_loss="mse")
+    cfg = vq_config("smoke", norm_type="spatial", block_out_channels=(32, 32, 32, 32), reconstruction_loss="mse")
     model = VisualTokenizer(cfg).train()
     loss, metrics = model.training_losses({IMAGES: tiny_images(2)}, 0)
     loss.backward()
