@@ -9,4 +9,6 @@ demos_per_task: 25         # LIBERO has 50 per task; 25 keeps the VQ encode of t
 generic_videos: 64
 generic_frames: 32
 perturb_prob: 0.3
+task_indices: null         # suite -> the indices of its tasks to use; null: all ten of every suite
+clutter: 1.0               # background clutter: 1 the full cluttered table, 0 a plain one
 seed: 0
