@@ -82,6 +82,7 @@ model:
     latent_head_depth: 2
     query_init_std: 0.02
     cell_embedding: true
+    image_size: ${benchmark.image_size}   # the frames the visual stem reads
     # Not in the paper: a convolutional stem adds a continuous feature of its cell to every
     # visual token of an observed frame (models/vla/visual_features.py). The paper preset reads ids only.
     visual_features: conv

@@ -93,4 +93,5 @@ model:
     latent_head_depth: 2
     query_init_std: 0.02
     cell_embedding: false
+    image_size: ${benchmark.image_size}   # the frames the visual stem reads
     visual_features: none

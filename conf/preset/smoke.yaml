@@ -99,5 +99,6 @@ model:
     latent_head_depth: 2
     query_init_std: 0.02
     cell_embedding: true
+    image_size: ${benchmark.image_size}   # the frames the visual stem reads
     visual_features: conv
     visual_feature_width: 8

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from cowvla.envs.tabletop import SUITES, TabletopVecEnv, TaskSpec, eval_seeds, get_tasks
+from cowvla.envs.tabletop import SUITES, TabletopVecEnv, TaskSpec, eval_seeds, suite_tasks
 from cowvla.envs.tabletop.world import GOAL_NONE, GOAL_PLACE, goal_centers
 from cowvla.evaluation.policies import Policy, PrivilegedPolicy
 from cowvla.evaluation.stats import mean_interval, wilson_interval
@@ -173,21 +173,6 @@ def evaluate(
                 write_video(Path(video_dir) / f"{task.suite}_{task.index:02d}_{task.name}_{seed}_{outcome}.mp4", frames)
             bar.update(len(batch))
     return EvalResult(records)
-
-
-def suite_tasks(suites: Sequence[str], task_indices: Mapping[str, Sequence[int]] | None = None) -> list[TaskSpec]:
-    """The tasks of ``suites``, restricted to ``task_indices[suite]`` where a suite is named there."""
-    tasks = []
-    for suite in suites:
-        chosen = get_tasks(suite)
-        if task_indices is not None and task_indices.get(suite) is not None:
-            wanted = list(task_indices[suite])
-            bad = [i for i in wanted if not 0 <= i < len(chosen)]
-            if bad or not wanted:
-                raise ValueError(f"task indices {wanted} for suite {suite!r}; expected a non-empty list within 0..{len(chosen) - 1}")
-            chosen = [chosen[i] for i in wanted]
-        tasks.extend(chosen)
-    return tasks
 
 
 def _seeds(task: TaskSpec, n: int, initial_states: Mapping[int, Sequence[int]] | None) -> list[int]:

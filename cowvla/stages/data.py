@@ -15,8 +15,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from cowvla.data.lerobot import write_dataset
-from cowvla.envs.tabletop import collect_episodes, generic_videos, play_tasks
-from cowvla.evaluation.evaluator import suite_tasks
+from cowvla.envs.tabletop import collect_episodes, generic_videos, play_tasks, suite_tasks
 from cowvla.stages.base import StageContext, plain
 from cowvla.tokenizers.text import TextTokenizer
 

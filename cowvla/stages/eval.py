@@ -26,9 +26,8 @@ from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact
 from cowvla.data.lerobot import LeRobotDataset
-from cowvla.envs.tabletop import validation_seeds
+from cowvla.envs.tabletop import suite_tasks, validation_seeds
 from cowvla.evaluation import ExpertChunkPolicy, Policy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
-from cowvla.evaluation.evaluator import suite_tasks
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR
 from cowvla.stages.reference_bc import load_reference_policy

@@ -39,10 +39,9 @@ def layout_for(cfg: DictConfig) -> VocabLayout:
 
 def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_weight: float,
                   group_weights: dict[str, float]) -> VLADecoder:
-    vq = VQConfig(**plain(cfg.model.vq))
     config = VLAConfig(**{**plain(cfg.model.vla), "latent_dim": max(1, latent_dim),
                           "latent_weight": latent_weight, "group_weights": group_weights,
-                          "image_tokens": vq.tokens_per_image, "image_size": vq.image_size})
+                          "image_tokens": VQConfig(**plain(cfg.model.vq)).tokens_per_image})
     return VLADecoder(config, layout)
 
 

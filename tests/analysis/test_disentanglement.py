@@ -4,8 +4,8 @@ Cross-reconstruction (a demo's first frame held still for the structure, the dem
 for the motion) must change pixels inside the arm's region more than an arm-shaped region at a
 random place collects: demo by demo, more often than a coin flip would.
 
-Slow tier: the cpu preset's data and extractor, the same artifacts the main job builds (the
-extractor takes about 10 minutes on 2 cores), then ``cowvla analyze cross-recon`` on 32 demos.
+Slow tier: the cpu preset's extractor on the full 40-task benchmark (``benchmark=tabletop``,
+on which the thresholds below were measured; the extractor takes about 10 minutes on 2 cores), then ``cowvla analyze cross-recon`` on 32 demos.
 Two trainings of that extractor gave 27 and 29 of 32 demos above their baseline (p <= 1e-4);
 on 16 demos the same two gave 14 and 13 (p = 0.002, 0.011), too close to the threshold for a
 test that must not flake. With 600 steps instead of 1,000, 10 of 16 (p = 0.23).
@@ -26,7 +26,9 @@ pytestmark = pytest.mark.slow
 
 
 def test_cross_recon_changes_the_arm_region_more_than_shifted_masks(tmp_path):
-    overrides = ["+ablation=motion_cot", f"paths.root={tmp_path}", "tracker=none", "device=cpu"]
+    # The full 40-task benchmark these thresholds were measured on; the cpu preset's own
+    # calibrated benchmark (tabletop_cpu) has fewer tasks and less clutter.
+    overrides = ["+ablation=motion_cot", "benchmark=tabletop", f"paths.root={tmp_path}", "tracker=none", "device=cpu"]
     lme = run_pipeline(compose(overrides), target="lme", log=lambda line: None)["lme"].artifact
     assert lme.manifest["metrics"]["holdout_motion_effect"] > 1.0  # the decoder uses z_m
 

@@ -12,6 +12,7 @@ predicates make it a success), looked up by the spec's ``global_index``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from cowvla.envs.tabletop.catalog import OBJECT_NAMES, RECEPTACLE_PREPOSITION, TABLE_REGION_PHRASE
@@ -235,6 +236,21 @@ def get_task(suite: str, index: int) -> TaskSpec:
     if not 0 <= index < len(tasks):
         raise ValueError(f"unknown task index {index} in suite {suite!r}; expected 0..{len(tasks) - 1}")
     return tasks[index]
+
+
+def suite_tasks(suites: Sequence[str], task_indices: Mapping[str, Sequence[int]] | None = None) -> list[TaskSpec]:
+    """The tasks of ``suites``, restricted to ``task_indices[suite]`` where a suite is named there."""
+    tasks = []
+    for suite in suites:
+        chosen = get_tasks(suite)
+        if task_indices is not None and task_indices.get(suite) is not None:
+            wanted = list(task_indices[suite])
+            bad = [i for i in wanted if not 0 <= i < len(chosen)]
+            if bad or not wanted:
+                raise ValueError(f"task indices {wanted} for suite {suite!r}; expected a non-empty list within 0..{len(chosen) - 1}")
+            chosen = [chosen[i] for i in wanted]
+        tasks.extend(chosen)
+    return tasks
 
 
 def play_tasks() -> list[TaskSpec]:

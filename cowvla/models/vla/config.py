@@ -125,7 +125,7 @@ class VLAConfig:
             stem adds a continuous feature of its cell to every visual token of an observed
             image (see `visual_features.ConvStem`).
         visual_feature_width: channels of the stem's first convolution.
-        image_size: input frame size, set by the stage, needed with ``visual_features="conv"``.
+        image_size: input frame size, needed with ``visual_features="conv"``.
     """
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
