@@ -36,7 +36,8 @@ def _stage_lines(stdout: str) -> dict[str, str]:
 def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     first = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=wandb_offline", timeout=300)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "pretrain", "finetune", "eval")}
+    assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "latents/pretrain", "pretrain",
+                                                           "latents/finetune", "finetune", "eval")}
     table_head = next(line for line in first.stdout.splitlines() if "(checkpoint)" in line)
     assert table_head.split()[1:] == ["(checkpoint)", "scripted", "expert_chunks", "random"]
     summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
@@ -53,7 +54,7 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     runs = sorted((tmp_path / "runs").glob("*-finetune-*"))
     assert len(runs) == 1
     assert {p.name.split("-")[2] for p in (tmp_path / "runs").iterdir()} == {
-        "data", "vq", "fast", "lme", "pretrain", "finetune", "eval"}
+        "data", "vq", "fast", "lme", "latents", "pretrain", "finetune", "eval"}
     wandb_dir = next(runs[0].glob("wandb/offline-run-*"))
     summary_rec, records = _wandb_records(wandb_dir)
     run_record = next(r["run"] for r in records if r.get("type") == "run")
