@@ -36,8 +36,8 @@ def _stage_lines(stdout: str) -> dict[str, str]:
 def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     first = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=wandb_offline", timeout=300)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "pretrain", "finetune", "eval",
-                                                              "state_bc", "pixel_bc")}
+    assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "latents/pretrain", "pretrain",
+                                                           "latents/finetune", "finetune", "eval", "state_bc", "pixel_bc")}
     table_head = next(line for line in first.stdout.splitlines() if "(checkpoint)" in line)
     assert table_head.split()[1:] == ["(checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"]
     ladder = json.loads((tmp_path / "summaries" / "default" / "motion_cot.json").read_text())["policies"]
@@ -58,7 +58,7 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     runs = sorted((tmp_path / "runs").glob("*-finetune-*"))
     assert len(runs) == 1
     assert {p.name.split("-")[2] for p in (tmp_path / "runs").iterdir()} == {
-        "data", "vq", "fast", "lme", "pretrain", "finetune", "eval"}
+        "data", "vq", "fast", "lme", "latents", "pretrain", "finetune", "eval", "state_bc", "pixel_bc"}
     wandb_dir = next(runs[0].glob("wandb/offline-run-*"))
     summary_rec, records = _wandb_records(wandb_dir)
     run_record = next(r["run"] for r in records if r.get("type") == "run")
