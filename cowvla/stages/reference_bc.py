@@ -64,9 +64,9 @@ def _demo_table(ctx: StageContext):
     text = text_ids(ctx.input_path("data"))
     per_episode = [text(instruction) for instruction in demos.instructions]
     frame_episode = np.repeat(np.arange(demos.num_episodes), demos.episode_lengths)
-    text_ids = pad_text(per_episode)[torch.from_numpy(frame_episode)]
+    frame_text = pad_text(per_episode)[torch.from_numpy(frame_episode)]
     targets = torch.from_numpy(chunks_at_every_step(demos, ctx.cfg.finetune.chunk_len))
-    return demos, text, text_ids, targets
+    return demos, text, frame_text, targets
 
 
 def _fit(ctx: StageContext, out: Path, model: torch.nn.Module, inputs, text_ids, targets, optim, augment: bool,

@@ -1,0 +1,30 @@
+"""The ladder's reference stages: trained from the data alone, shared by every variant, and
+evaluated through ``eval.policy`` on the validation seeds as well as the evaluation seeds."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cowvla.config.compose import compose
+from cowvla.stages.pipeline import plan_keys, run_pipeline
+
+SMOKE = ["preset=smoke", "tracker=none", "device=cpu", "eval.n_videos=0"]
+
+
+@pytest.mark.parametrize("policy", ["state_bc", "pixel_bc"])
+def test_eval_of_a_reference_policy_trains_it_first_and_records_its_budget(tmp_path, policy):
+    cfg = compose([*SMOKE, f"paths.root={tmp_path}", f"eval.policy={policy}", "eval.initial_states=validation"])
+    outcomes = run_pipeline(cfg, target="eval", log=lambda line: None)
+    assert list(outcomes) == ["data", policy, "eval"]
+    metrics = outcomes[policy].artifact.metrics
+    assert metrics["steps"] == cfg.reference[policy].optim.steps and metrics["train_seconds"] > 0
+    assert (outcomes[policy].artifact.path / "model" / "model.safetensors").is_file()
+    summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
+    assert summary["average"]["n"] == 40 and 0 <= summary["average"]["progress"]["mean"] <= 1
+
+
+def test_reference_artifacts_do_not_depend_on_the_variant():
+    keys = [plan_keys(compose([*SMOKE, f"+ablation={a}", "eval.policy=pixel_bc"])) for a in ("wo_la", "motion_cot")]
+    assert keys[0]["pixel_bc"] == keys[1]["pixel_bc"]
