@@ -39,7 +39,8 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "latents/pretrain", "pretrain",
                                                            "latents/finetune", "finetune", "eval", "state_bc", "pixel_bc")}
     table_head = next(line for line in first.stdout.splitlines() if "(checkpoint)" in line)
-    assert table_head.split()[1:] == ["(checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"]
+    assert table_head.split() == ["success", "motion_cot", "(checkpoint)", "scripted", "expert_chunks", "random",
+                                  "state_bc", "pixel_bc"]
     ladder = json.loads((tmp_path / "summaries" / "default" / "motion_cot.json").read_text())["policies"]
     assert list(ladder) == ["motion_cot (checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"]
     assert ladder["pixel_bc"]["budget"]["steps"] == 4 and ladder["state_bc"]["budget"]["train_seconds"] > 0
