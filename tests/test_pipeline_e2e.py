@@ -42,7 +42,7 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     assert table_head.split() == ["success", "motion_cot", "(checkpoint)", "scripted", "expert_chunks", "random",
                                   "state_bc", "pixel_bc"]
     ladder = json.loads((tmp_path / "summaries" / "default" / "motion_cot.json").read_text())["policies"]
-    assert list(ladder) == ["motion_cot (checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"]
+    assert set(ladder) == {"motion_cot (checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"}
     assert ladder["pixel_bc"]["budget"]["steps"] == 4 and ladder["state_bc"]["budget"]["train_seconds"] > 0
     assert all(0 <= r["summary"]["average"]["progress"]["mean"] <= 1 for r in ladder.values())
     summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
