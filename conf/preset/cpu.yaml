@@ -4,6 +4,8 @@
 defaults:
   - override /benchmark: tabletop_cpu
 preset: cpu
+eval:
+  episodes_per_task: 40   # 800 episodes over tabletop_cpu's 20 tasks
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
   # Narrow full-resolution levels: they dominate CPU time.
