@@ -18,13 +18,13 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from cowvla.data.frames import SplitFrames, to_tensor
 from cowvla.data.lerobot import ENV_STATE_KEY, LeRobotDataset
 from cowvla.envs.tabletop import ACTION_DIM
 from cowvla.errors import UserError
 from cowvla.models.reference import PixelBC, PixelBCConfig, StateBC, StateBCConfig
 from cowvla.models.reference.instruction import pad_text
 from cowvla.policy.reference import PixelBCPolicy, StateBCPolicy
-from cowvla.data.frames import SplitFrames, to_tensor
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import chunks_at_every_step
 from cowvla.stages.vla_common import text_ids
