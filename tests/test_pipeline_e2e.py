@@ -43,7 +43,10 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
                                   "state_bc", "pixel_bc"]
     ladder = json.loads((tmp_path / "summaries" / "default" / "motion_cot.json").read_text())["policies"]
     assert set(ladder) == {"motion_cot (checkpoint)", "scripted", "expert_chunks", "random", "state_bc", "pixel_bc"}
-    assert ladder["pixel_bc"]["budget"]["steps"] == 4 and ladder["state_bc"]["budget"]["train_seconds"] > 0
+    assert ladder["pixel_bc"]["budget"]["pixel_bc"]["steps"] == 4 and ladder["state_bc"]["budget"]["state_bc"]["train_seconds"] > 0
+    finetune = ladder["motion_cot (checkpoint)"]["budget"]["finetune"]
+    assert finetune["samples_seen"] == finetune["steps"] * 4 and set(ladder["scripted"]["budget"]) == set()
+    assert "  motion_cot finetune: " in first.stdout and "  pixel_bc: 4 steps, " in first.stdout
     assert all(0 <= r["summary"]["average"]["progress"]["mean"] <= 1 for r in ladder.values())
     summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
     assert set(summary["suites"]) == {"spatial", "object", "goal", "long"}

@@ -58,11 +58,20 @@ def _baseline(cfg: DictConfig, policy: str) -> tuple[dict, dict]:
     base = OmegaConf.merge(cfg, {"eval": {"policy": policy, "n_videos": 0}})
     outcomes = run_pipeline(base, target="eval", log=lambda line: print(line) if "[ran" in line else None)
     summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
-    budget = {}
-    if policy in outcomes:
-        metrics = outcomes[policy].artifact.metrics
-        budget = {"steps": metrics.get("steps"), "train_seconds": metrics.get("train_seconds")}
-    return summary, budget
+    return summary, _budgets(outcomes, (policy,))
+
+
+def _budgets(outcomes: dict, stages: tuple[str, ...]) -> dict:
+    """Stage -> what training it cost in this chain: steps, training examples drawn, seconds."""
+    keys = ("steps", "samples_seen", "train_seconds")
+    return {s: {k: outcomes[s].artifact.metrics.get(k) for k in keys} for s in stages if s in outcomes}
+
+
+def _budget_line(row: str, stage: str, budget: dict) -> str:
+    seen = budget["samples_seen"]
+    samples = f", {seen:,} samples" if seen is not None else ""  # older artifacts do not record it
+    name = row if row == stage else f"{row} {stage}"
+    return f"  {name}: {budget['steps']} steps{samples}, {budget['train_seconds']:.0f}s of training"
 
 
 def usage() -> str:
@@ -90,17 +99,19 @@ def run(overrides: list[str]) -> int:
     summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
     trained = f"{name} ({cfg.eval.policy})"
     columns = {trained: _suite_rates(summary)}
-    record = {trained: {"summary": summary, "stage_seconds": {n: o.seconds for n, o in outcomes.items()}}}
+    record = {trained: {"summary": summary, "stage_seconds": {n: o.seconds for n, o in outcomes.items()},
+                        "budget": _budgets(outcomes, ("pretrain", "finetune"))}}
     if cfg.eval.policy == "checkpoint":
         for policy in BASELINES + tuple(cfg.reference.rows):
             other, budget = _baseline(cfg, policy)
             columns[policy] = _suite_rates(other)
-            record[policy] = {"summary": other, **({"budget": budget} if budget else {})}
+            record[policy] = {"summary": other, "budget": budget}
     print(comparison_table(columns))
     print(comparison_table(columns, "progress"))
-    for policy, entry in record.items():
-        if "budget" in entry:
-            print(f"  {policy}: {entry['budget']['steps']} steps, {entry['budget']['train_seconds']:.0f}s of training")
+    print("training budgets (samples: training examples drawn, steps x batch size):")
+    for row, entry in record.items():
+        for stage, budget in entry["budget"].items():
+            print(_budget_line(name if row == trained else row, stage, budget))
     path = Path(cfg.paths.root) / "summaries" / cfg.experiment / f"{name}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(path, {"ablation": cfg.ablation, "preset": cfg.preset, "policies": record})

@@ -131,7 +131,7 @@ def build(ctx: StageContext, out: Path) -> dict:
         curve(ft.optim.steps, force=True)
     save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
                               "use_query": ft.use_query})
-    return training_metrics(sequences, model, result)
+    return training_metrics(sequences, model, result, ft.optim.batch_size)
 
 
 def load_policy(finetune: Artifact, device: torch.device | str = "cpu", temperature: float = 0.0,

@@ -139,4 +139,4 @@ def build(ctx: StageContext, out: Path) -> dict:
     result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), pre.optim, out,
                    ctx.tracker, seed=cfg.seed, device=ctx.device, desc="pretrain")
     save_decoder(model, out, {"stage": "pretrain", "latent_dim": 0 if latents is None else int(latents.shape[1])})
-    return training_metrics(sequences, model, result)
+    return training_metrics(sequences, model, result, pre.optim.batch_size)

@@ -79,7 +79,8 @@ def _fit(ctx: StageContext, out: Path, model: torch.nn.Module, inputs, text_ids,
     result = train(_ChunkBC(model, augment), make_batch, len(targets), optim, out, ctx.tracker, seed=ctx.cfg.seed,
                    device=ctx.device, desc=desc)
     model.save_pretrained(out / MODEL_DIR)
-    return {"samples": len(targets), "steps": result.steps, "train_seconds": result.seconds,
+    return {"samples": len(targets), "steps": result.steps, "samples_seen": result.steps * optim.batch_size,
+            "train_seconds": result.seconds,
             "samples_per_s": result.samples_per_s, "parameters": sum(p.numel() for p in model.parameters()),
             **{f"final/{k}": v for k, v in result.final_metrics.items()}}
 

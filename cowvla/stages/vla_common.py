@@ -74,10 +74,13 @@ class VLATraining(torch.nn.Module):
         return out.loss, out.metrics
 
 
-def training_metrics(sequences: list[Sequence], model: VLADecoder, result) -> dict:
-    """The artifact metrics both VLA stages report (they feed the efficiency chart)."""
+def training_metrics(sequences: list[Sequence], model: VLADecoder, result, batch_size: int) -> dict:
+    """The artifact metrics both VLA stages report (they feed the efficiency chart and the
+    training budgets `cowvla train` prints)."""
     return {
         "samples": len(sequences),
+        "steps": result.steps,
+        "samples_seen": result.steps * batch_size,
         "mean_sequence_length": float(np.mean([len(s) for s in sequences])),
         "parameters": model.num_parameters(),
         "tokens_per_s": result.tokens_per_s,

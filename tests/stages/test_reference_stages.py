@@ -20,6 +20,7 @@ def test_eval_of_a_reference_policy_trains_it_first_and_records_its_budget(tmp_p
     assert list(outcomes) == ["data", policy, "eval"]
     metrics = outcomes[policy].artifact.metrics
     assert metrics["steps"] == cfg.reference[policy].optim.steps and metrics["train_seconds"] > 0
+    assert metrics["samples_seen"] == metrics["steps"] * cfg.reference[policy].optim.batch_size
     assert (outcomes[policy].artifact.path / "model" / "model.safetensors").is_file()
     summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
     assert summary["average"]["n"] == 40 and 0 <= summary["average"]["progress"]["mean"] <= 1
