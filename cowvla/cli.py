@@ -7,6 +7,8 @@
     cowvla data generate preset=smoke          # just the benchmark's dataset
     cowvla bench env                           # speed figures, measured side by side
     cowvla runs --format md                    # the local run registry
+    cowvla dashboard lambda_grid               # W&B workspace + report definitions (JSON, or --save)
+    cowvla report lambda_grid                  # one self-contained HTML page
 
 Everything after the subcommand is Hydra overrides (``key=value``), except the few flags each
 subcommand documents. Each module has ``usage()`` (its ``--help``) and ``run(args) -> int``.
@@ -30,13 +32,15 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "data": ("data", "generate or inspect the benchmark dataset"),
     "bench": ("bench", "speed and memory, measured side by side"),
     "runs": ("runs", "list local runs"),
+    "dashboard": ("dashboard", "W&B workspace and report definitions for a group"),
+    "report": ("report", "a self-contained HTML report of a group"),
 }
 USAGE = f"usage: cowvla {{{','.join(COMMANDS)}}} [OVERRIDES ...] (cowvla SUBCOMMAND --help)"
 
 
 def _top_help() -> str:
     lines = [USAGE, "", "subcommands:"]
-    lines += [f"  {name:<8} {summary}" for name, (_, summary) in COMMANDS.items()]
+    lines += [f"  {name:<9} {summary}" for name, (_, summary) in COMMANDS.items()]
     return "\n".join(lines)
 
 

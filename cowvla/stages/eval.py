@@ -122,6 +122,8 @@ def build(ctx: StageContext, out: Path) -> dict:
         for video in sorted((out / "videos").glob("*.mp4")):
             ctx.tracker.log_media(f"rollout/{video.stem}", video)
     metrics = {f"success/{suite}": r["success"] for suite, r in summary["suites"].items()}
+    for suite, r in summary["suites"].items():  # every cell of the paper's tables with its interval
+        metrics.update({f"ci_low/{suite}": r["ci_low"], f"ci_high/{suite}": r["ci_high"]})
     metrics.update({f"progress/{suite}": r["progress"]["mean"] for suite, r in summary["suites"].items()})
     average = summary["average"]
     metrics.update({"success/average": average["success"], "episodes": average["n"],

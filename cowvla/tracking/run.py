@@ -1,8 +1,9 @@
 """One tracked run per executed stage: local files always, W&B when enabled.
 
 Local layout (``paths.runs/<run_id>/``): ``config.yaml`` (resolved Hydra config), ``run.json``
-(stage, group, ablation, artifact key, status, times), ``metrics.jsonl`` (one JSON object per
-logged step) and ``summary.json`` (final metrics). W&B gets the same: ``group`` = experiment
+(stage, group, ablation, artifact key, status, times, code version), ``metrics.jsonl`` (one JSON
+object per logged step), ``summary.json`` (final metrics) and ``media.jsonl`` (the name and file of
+every image or video logged, so dashboards and reports find them without W&B). W&B gets the same: ``group`` = experiment
 or sweep, ``job_type`` = stage, tags = ablation and benchmark, config = resolved config, and
 writes its offline files under ``<run_id>/wandb``.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
 import time
 import uuid
 from pathlib import Path
@@ -19,6 +21,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+import cowvla
 from cowvla.artifacts import write_json_atomic
 
 
@@ -67,6 +70,8 @@ class TrackedRun:
 
     def log_media(self, name: str, path: Path) -> None:
         """An image (png) or a video (mp4) already written to disk."""
+        with open(self.dir / "media.jsonl", "a") as index:
+            index.write(json.dumps({"name": name, "path": str(Path(path).resolve())}) + "\n")
         if self.wandb is None:
             return
         import wandb
@@ -88,6 +93,19 @@ class TrackedRun:
         self.finish("finished" if exc_type is None else "failed")
 
 
+def code_version() -> dict:
+    """The package version and, in a git checkout, the commit and whether files differ from it."""
+    checkout = Path(cowvla.__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=checkout, capture_output=True, text=True,
+                                timeout=10).stdout.strip() or None
+        dirty = bool(commit) and bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                                                     cwd=checkout, capture_output=True, text=True, timeout=10).stdout.strip())
+    except (OSError, subprocess.SubprocessError):  # no git on this machine: the version alone
+        commit, dirty = None, False
+    return {"version": cowvla.__version__, "commit": commit, "dirty": dirty}
+
+
 def start_run(cfg: DictConfig, stage: str, key: str, runs_root: Path) -> TrackedRun:
     """Create the run directory and (unless ``tracker=none``) the W&B run for one stage."""
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{stage}-{key[:8]}-{uuid.uuid4().hex[:4]}"
@@ -106,6 +124,7 @@ def start_run(cfg: DictConfig, stage: str, key: str, runs_root: Path) -> Tracked
         "tags": tags,
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "code": code_version(),
     }
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     write_json_atomic(run_dir / "run.json", info)
