@@ -69,9 +69,9 @@ class GroupRuns:
 
     @property
     def suites(self) -> list[str]:
-        """The evaluated suites, in the order the eval runs report them."""
-        names = [k.split("/", 1)[1] for run in self.of_stage("eval") for k in self.summary[run] if k.startswith("success/")]
-        return [s for s in dict.fromkeys(names) if s != "average"]
+        """The suites the eval runs scored, in their configs' order."""
+        return list(dict.fromkeys(s for run in self.of_stage("eval") for s in self.configs[run].eval.suites
+                                  if f"success/{s}" in self.summary[run]))
 
     def row_label(self, run_id: str) -> dict[str, object]:
         return {k: OmegaConf.select(self.configs[run_id], k) for k in self.row_keys}
