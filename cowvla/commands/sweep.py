@@ -7,6 +7,7 @@ once (the λ grid pre-trains once) and a rerun after an interruption reuses what
 At the end the paper-shaped table (rows = ``rows`` keys, columns = suites + average, Wilson
 intervals) is written as CSV, Markdown and LaTeX under ``paths.root/sweeps/NAME`` and logged
 to W&B in the sweep's group. ``--plan`` prints the runs and the artifacts they share.
+``--dashboard`` serves an Optuna study's storage with optuna-dashboard on 127.0.0.1.
 """
 
 from __future__ import annotations
@@ -29,14 +30,27 @@ from cowvla.stages.sweeps import load_sweep, results_table, run_configs, sweep_p
 from cowvla.tracking import start_run
 
 LAUNCHERS = ("serial", "joblib", "submitit_local", "slurm")
+DASHBOARD_PORT = 8080
 
 
-def _split_args(args: list[str]) -> tuple[str, bool, bool, list[int] | None, list[str]]:
-    """(name, -m, --plan, --only indices, overrides)."""
+def _split_args(args: list[str]) -> tuple[str, bool, bool, list[int] | None, int | None, list[str]]:
+    """(name, -m, --plan, --only indices, --dashboard port or None, overrides)."""
     if not args or args[0].startswith("-"):
         raise UserError(f"sweep: name a sweep, one of {', '.join(sweep_names())}")
     name, rest = args[0], list(args[1:])
-    only = None
+    only, port = None, None
+    if "--port" in rest:
+        i = rest.index("--port")
+        value = rest[i + 1] if i + 1 < len(rest) else ""
+        if not value.isdigit() or not 0 < int(value) < 65536:
+            raise UserError(f"sweep: --port {value!r}; expected a TCP port number like 8080")
+        port = int(value)
+        del rest[i : i + 2]
+    if "--dashboard" in rest:
+        rest.remove("--dashboard")
+        port = port or DASHBOARD_PORT
+    elif port is not None:
+        raise UserError("sweep: --port goes with --dashboard")
     if "--only" in rest:
         i = rest.index("--only")
         value = rest[i + 1] if i + 1 < len(rest) else ""
@@ -48,8 +62,8 @@ def _split_args(args: list[str]) -> tuple[str, bool, bool, list[int] | None, lis
     overrides = [a for a in rest if a not in ("-m", "--multirun", "--plan")]
     unknown = [a for a in overrides if a.startswith("-")]
     if unknown:
-        raise UserError(f"sweep: unknown option {unknown[0]}; expected -m, --plan or --only")
-    return name, multirun, plan, only, overrides
+        raise UserError(f"sweep: unknown option {unknown[0]}; expected -m, --plan, --only or --dashboard")
+    return name, multirun, plan, only, port, overrides
 
 
 def select_points(spec: DictConfig, only: list[int] | None) -> DictConfig:
@@ -100,6 +114,30 @@ def sweep_job(cfg: DictConfig) -> float:
     return float(outcomes["eval"].artifact.metrics[metric])
 
 
+def study_storage(spec: DictConfig, sweep_dir: Path) -> str:
+    """The study's storage URL: the sweep file's, else SQLite in the sweep's folder."""
+    return spec.optuna.storage or f"sqlite:///{sweep_dir / 'optuna.db'}"
+
+
+def serve_dashboard(name: str, spec: DictConfig, sweep_dir: Path, port: int) -> None:
+    """optuna-dashboard on the study's storage, on 127.0.0.1 until interrupted."""
+    from optuna_dashboard import run_server
+
+    from hydra_plugins.cowvla_sweepers.optuna_sweeper import make_storage
+
+    if "optuna" not in spec:
+        raise UserError(f"sweep {name}: --dashboard serves an Optuna study; {name} has fixed runs")
+    url = study_storage(spec, sweep_dir)
+    local = url.removeprefix("sqlite:///") if url.startswith("sqlite:///") else url.removeprefix("journal:")
+    if local != url and not Path(local).is_file():
+        raise UserError(f"sweep {name}: no study storage at {local}; run `cowvla sweep {name} -m` first")
+    print(f"optuna-dashboard on {url}: http://127.0.0.1:{port}/dashboard (Ctrl-C stops it)", flush=True)
+    try:
+        run_server(make_storage(url), host="127.0.0.1", port=port)
+    except KeyboardInterrupt:
+        pass
+
+
 def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher: str, root: Path) -> None:
     import hydra
 
@@ -108,7 +146,7 @@ def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher:
             f"launcher={launcher}", f"hydra.sweep.dir={sweep_dir}/jobs", "hydra.sweep.subdir=${hydra.job.num}"]
     if "optuna" in spec:
         opt = spec.optuna
-        storage = opt.storage or f"sqlite:///{sweep_dir / 'optuna.db'}"
+        storage = study_storage(spec, sweep_dir)
         argv += ["hydra/sweeper=cowvla_optuna", f"hydra.sweeper.study_name={opt.study_name}",
                  f"hydra.sweeper.storage={storage}", f"hydra.sweeper.direction={opt.direction}",
                  f"hydra.sweeper.n_trials={opt.n_trials}", f"hydra.sweeper.seed={opt.seed}",
@@ -155,17 +193,23 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
 
 def usage() -> str:
     return (
-        "usage: cowvla sweep NAME [-m] [--plan] [--only I,J] [launcher=serial|joblib|submitit_local|slurm] [OVERRIDES ...]\n\n"
+        "usage: cowvla sweep NAME [-m] [--plan] [--only I,J] [launcher=serial|joblib|submitit_local|slurm] [OVERRIDES ...]\n"
+        "       cowvla sweep NAME --dashboard [--port 8080] [OVERRIDES ...]\n\n"
         f"sweeps: {', '.join(sweep_names())}\n"
         "-m runs it as a Hydra multirun; --plan prints every run's overrides and the stage artifacts\n"
-        "they share, running nothing; --only runs a subset of the runs by index."
+        "they share, running nothing; --only runs a subset of the runs by index; --dashboard serves an\n"
+        "Optuna sweep's study (its storage under paths.root/sweeps/NAME) with optuna-dashboard on 127.0.0.1."
     )
 
 
 def run(args: list[str]) -> int:
-    name, multirun, plan, only, overrides = _split_args(args)
+    name, multirun, plan, only, port, overrides = _split_args(args)
     spec = select_points(load_sweep(name), only)
     launcher, overrides = _launcher(overrides)
+    if port is not None:
+        cfg = compose([*spec.get("base", []), *overrides])
+        serve_dashboard(name, spec, Path(cfg.paths.root) / "sweeps" / name, port)
+        return 0
     if plan:
         if "optuna" in spec:
             raise UserError(f"sweep {name}: an Optuna study has no fixed plan; run it with -m")
