@@ -2,9 +2,10 @@
 # The editable install puts the checkout on sys.path, so Hydra finds hydra_plugins/ in place.
 VENV ?= .venv
 PY := $(VENV)/bin/python
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup train test test-slow test-all
+.PHONY: setup system-deps train test test-slow test-all
 
 setup: $(VENV)/.installed
 
@@ -13,6 +14,12 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[test]"
 	touch $@
+
+# What the tests need from the system: headless Chromium renders the HTML report (its browser
+# test skips without it). Debian's package; installs only when missing, so reruns cost nothing.
+system-deps:
+	@command -v chromium >/dev/null || { $(SUDO) apt-get update -qq && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
+		apt-get install -y -qq --no-install-recommends chromium >/dev/null; }
 
 train: setup
 	$(VENV)/bin/cowvla train +ablation=motion_cot

@@ -46,6 +46,14 @@ def file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+WORK_PREFIX = ".work-"
+
+
+def finished_path(path: str | os.PathLike) -> Path:
+    """Where a file written in an artifact's work directory lives once the artifact is in place."""
+    return Path(*(part.removeprefix(WORK_PREFIX) for part in Path(path).parts))
+
+
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON through a temporary file and rename, so readers never see half a file."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
@@ -105,7 +113,7 @@ class ArtifactStore:
         return self.root / stage / key
 
     def work_path(self, stage: str, key: str) -> Path:
-        return self.root / stage / f".work-{key}"
+        return self.root / stage / f"{WORK_PREFIX}{key}"
 
     def get(self, stage: str, key: str) -> Artifact | None:
         path = self.path(stage, key)

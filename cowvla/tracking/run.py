@@ -22,7 +22,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 import cowvla
-from cowvla.artifacts import write_json_atomic
+from cowvla.artifacts import finished_path, write_json_atomic
 
 
 def _jsonable(value: Any) -> Any:
@@ -71,7 +71,8 @@ class TrackedRun:
     def log_media(self, name: str, path: Path) -> None:
         """An image (png) or a video (mp4) already written to disk."""
         with open(self.dir / "media.jsonl", "a") as index:
-            index.write(json.dumps({"name": name, "path": str(Path(path).resolve())}) + "\n")
+            # a stage writes into its artifact's work directory, renamed into place when it ends
+            index.write(json.dumps({"name": name, "path": str(finished_path(Path(path).resolve()))}) + "\n")
         if self.wandb is None:
             return
         import wandb

@@ -1,12 +1,15 @@
-"""Running sweeps for real (slow): shared pre-training, kill + rerun, tables, Optuna, launchers."""
+"""Running sweeps for real (slow): shared pre-training, kill + rerun, tables, Optuna and its dashboard, launchers."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 import optuna
@@ -57,16 +60,24 @@ rows: [finetune.lambda1]
 """
 
 
-def test_optuna_sweeper_records_failures_and_resumes(tmp_path: Path):
-    sweeps = tmp_path / "sweeps_def"
+@pytest.fixture(scope="module")
+def optuna_study(tmp_path_factory) -> tuple[Path, dict]:
+    """A real smoke study: 3 trials, then the same study resumed to 5 (root, env of its sweep file)."""
+    root = tmp_path_factory.mktemp("optuna")
+    sweeps = root / "sweeps_def"
     sweeps.mkdir()
     env = {"COWVLA_SWEEPS_DIR": str(sweeps)}
     for n in (3, 5):
         (sweeps / "opt.yaml").write_text(OPTUNA_SWEEP.format(n=n))
-        result = run_cli("sweep", "opt", "-m", *SMOKE, "eval.episodes_per_task=1", f"paths.root={tmp_path}",
+        result = run_cli("sweep", "opt", "-m", *SMOKE, "eval.episodes_per_task=1", f"paths.root={root}",
                          env=env, timeout=900)
         assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    study = optuna.load_study(study_name="test_study", storage=f"sqlite:///{tmp_path / 'sweeps' / 'opt' / 'optuna.db'}")
+    return root, env
+
+
+def test_optuna_sweeper_records_failures_and_resumes(optuna_study):
+    root, _ = optuna_study
+    study = optuna.load_study(study_name="test_study", storage=f"sqlite:///{root / 'sweeps' / 'opt' / 'optuna.db'}")
     states = [t.state for t in study.trials]
     assert len(states) == 5  # 3 trials, then the resumed study ran 2 more
     failed = [t for t in study.trials if t.state == optuna.trial.TrialState.FAIL]
@@ -74,6 +85,37 @@ def test_optuna_sweeper_records_failures_and_resumes(tmp_path: Path):
     assert all(t.params["finetune.lambda1"] < 0 for t in failed)  # a negative lambda is a user error
     assert all(t.params["finetune.lambda1"] >= 0 for t in done)
     assert failed and done
+
+
+def _get_json(url: str, deadline: float):
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=5) as response:
+                return json.loads(response.read())
+        except OSError:
+            if time.time() > deadline:
+                raise
+            time.sleep(0.3)
+
+
+def test_optuna_dashboard_serves_the_study_and_its_trials(optuna_study):
+    root, env = optuna_study
+    with socket.socket() as probe:  # a port free on this machine
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = subprocess.Popen([sys.executable, "-m", "cowvla.cli", "sweep", "opt", "--dashboard", "--port", str(port),
+                               f"paths.root={root}"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True, env={**os.environ, "OMP_NUM_THREADS": "1", **env})
+    try:
+        studies = _get_json(f"http://127.0.0.1:{port}/api/studies", time.time() + 60)["study_summaries"]
+        study = next(s for s in studies if s["study_name"] == "test_study")
+        trials = _get_json(f"http://127.0.0.1:{port}/api/studies/{study['study_id']}", time.time() + 10)["trials"]
+        assert len(trials) == 5 and {t["state"] for t in trials} == {"Complete", "Fail"}
+        assert all("finetune.lambda1" in {p["name"] for p in t["params"]} for t in trials)
+    finally:
+        server.terminate()
+        output = server.communicate(timeout=30)[0]
+    assert f"http://127.0.0.1:{port}/dashboard" in output
 
 
 @pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
