@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -73,3 +75,18 @@ def test_plan_cli_lists_pairs_and_one_shared_pretraining(tmp_path):
 def test_unknown_sweep_exits_2(tmp_path):
     result = run_cli("sweep", "nope", "-m", f"paths.root={tmp_path}")
     assert result.returncode == 2 and "unknown sweep 'nope': expected one of" in result.stderr
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["lambda_grid", "--dashboard"], "--dashboard serves an Optuna study; lambda_grid has fixed runs"),
+    (["lambda_optuna", "--dashboard"], "no study storage at {root}/sweeps/lambda_optuna/optuna.db; run `cowvla sweep lambda_optuna -m` first"),
+    (["lambda_optuna", "--port", "8080"], "--port goes with --dashboard"),
+    (["lambda_optuna", "--dashboard", "--port", "http"], "--port 'http'; expected a TCP port number"),
+])
+def test_dashboard_bad_input_is_one_user_error(tmp_path, args, expected):
+    from cowvla.commands.sweep import run as sweep_command
+    from cowvla.errors import UserError
+
+    with pytest.raises(UserError, match=re.escape(expected.format(root=tmp_path))):
+        sweep_command([*args, f"paths.root={tmp_path}"])
+    assert list(tmp_path.iterdir()) == []
