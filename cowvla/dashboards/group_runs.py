@@ -85,7 +85,7 @@ def load_group(cfg: DictConfig, name: str) -> GroupRuns:
     """The finished runs of group ``name`` under ``paths.runs``; a group without one is a user error."""
     runs_root = Path(cfg.paths.root) / cfg.paths.runs
     runs = load_runs(runs_root)
-    known = sorted(set(runs.get("group", [])))
+    known = sorted(set(runs["group"].dropna().astype(str))) if "group" in runs else []
     runs = runs[(runs.get("group") == name) & (runs.get("status") == "finished")] if len(runs) else runs
     if runs.empty:
         raise UserError(f"group {name!r}: no finished runs under {runs_root}; "
