@@ -27,8 +27,8 @@ train: setup
 test: setup
 	$(PY) -m pytest -q
 
-test-slow: setup
+test-slow: setup system-deps
 	$(PY) -m pytest -q -m slow
 
-test-all: setup
+test-all: setup system-deps
 	$(PY) -m pytest -q -m "slow or not slow"
