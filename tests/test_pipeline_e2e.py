@@ -17,6 +17,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
 from tests.conftest import REPO, run_cli
 
 pytestmark = pytest.mark.slow
@@ -108,17 +109,17 @@ def _train(root: Path, extra: list[str]) -> subprocess.Popen:
 def test_sigkill_during_pretrain_resumes_to_identical_weights(tmp_path: Path):
     long_pretrain = ["pretrain.optim.steps=60", "pretrain.optim.ckpt_every=10", "eval.episodes_per_task=1"]
     proc = _train(tmp_path / "killed", long_pretrain)
-    checkpoint_glob = "artifacts/pretrain/.work-*/checkpoints/last.pt"
+    checkpoint_glob = f"artifacts/pretrain/.work-*/checkpoints/{CHECKPOINT_NAME}"
     deadline = time.time() + 240
     while time.time() < deadline and not list((tmp_path / "killed").glob(checkpoint_glob)):
         assert proc.poll() is None, proc.communicate()[1][-3000:]
         time.sleep(0.2)
     ckpt = next((tmp_path / "killed").glob(checkpoint_glob))
-    while torch.load(ckpt, weights_only=False)["step"] < 20 and time.time() < deadline:
+    while checkpoint_step(ckpt) < 20 and time.time() < deadline:
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    killed_at = torch.load(ckpt, weights_only=False)["step"]
+    killed_at = checkpoint_step(ckpt)
     assert 10 <= killed_at < 60
 
     resumed = run_cli("train", *SMOKE, f"paths.root={tmp_path / 'killed'}", "tracker=none", *long_pretrain, timeout=300)

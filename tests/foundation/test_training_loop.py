@@ -8,9 +8,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+from safetensors.torch import load_file
 
 from cowvla.errors import NonFiniteLossError
 from cowvla.training.batches import BatchOrder
+from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
 from cowvla.training.loop import train
 
 
@@ -99,6 +101,6 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path: Path):
     model = _Regression(poison_at=12)
     with pytest.raises(NonFiniteLossError, match="step 12"):
         train(model, _make_batch, 64, _optim(), tmp_path, _Tracker(), seed=0)
-    state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)
-    assert state["step"] == 10
-    assert all(torch.isfinite(v).all() for v in state["modules"]["model"].values())
+    ckpt = tmp_path / "checkpoints" / CHECKPOINT_NAME
+    assert checkpoint_step(ckpt) == 10
+    assert all(torch.isfinite(v).all() for v in load_file(ckpt).values())
