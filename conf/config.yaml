@@ -27,3 +27,6 @@ device: auto          # auto -> cuda when available (bf16 autocast), else cpu (f
 threads: 0
 stages:
   force: []           # stages to rebuild although their artifact exists, e.g. [finetune] or [latents]
+artifacts:
+  verify: size        # checks before reusing an artifact: size (manifest + file sizes) | full (+ checksums)
+  on_damage: error    # a damaged artifact: error (one line naming the file) | rebuild (warn, rebuild it)

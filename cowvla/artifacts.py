@@ -2,7 +2,9 @@
 
 The key hashes exactly what changes a stage's output: its config slice and its inputs' keys.
 A built artifact holds ``manifest.json`` (stage, key, config slice, inputs, files with
-sha256 checksums, metrics). It is built in ``<stage>/.work-<key>`` and renamed into place
+sha256 checksums and sizes, metrics). Reusing an artifact checks it first (:meth:`Artifact.problems`):
+the manifest parses and every listed file is there with its recorded size; ``full`` also
+compares checksums. A damaged artifact is never handed out as if it were intact. It is built in ``<stage>/.work-<key>`` and renamed into place
 only when complete, under an exclusive file lock, so two processes never build it twice and
 nothing half-written is ever taken for an artifact. The work directory survives a crash:
 training checkpoints inside it let a rerun resume.
@@ -26,6 +28,8 @@ from cowvla.errors import UserError
 
 MANIFEST = "manifest.json"
 KEY_LENGTH = 16
+VERIFY_LEVELS = ("size", "full")  # what reuse checks: sizes (cheap) or also every checksum
+DAMAGE_POLICIES = ("error", "rebuild")  # what reuse does with a damaged artifact
 
 
 def canonical_json(obj: Any) -> str:
@@ -63,6 +67,33 @@ class Artifact:
     def manifest(self) -> dict:
         return json.loads((self.path / MANIFEST).read_text())
 
+    def problems(self, full: bool = False) -> list[str]:
+        """One line per thing wrong with this artifact on disk, each naming the file; empty when intact.
+
+        Always: the manifest parses and every listed file exists with its recorded size (cheap).
+        ``full`` also recomputes every checksum (reads every byte).
+        """
+        manifest_path = self.path / MANIFEST
+        try:
+            manifest = json.loads(manifest_path.read_text())
+        except FileNotFoundError:
+            return [f"{manifest_path}: missing"]
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            return [f"{manifest_path}: unreadable ({type(exc).__name__}: {exc})"]
+        if not isinstance(manifest, dict) or not isinstance(manifest.get("files"), dict):
+            return [f"{manifest_path}: has no 'files' table; expected the manifest cowvla writes"]
+        sizes = manifest.get("sizes", {})  # absent in manifests written before sizes were recorded
+        found = []
+        for name, digest in manifest["files"].items():
+            path = self.path / name
+            if not path.is_file():
+                found.append(f"{path}: missing")
+            elif name in sizes and path.stat().st_size != sizes[name]:
+                found.append(f"{path}: {path.stat().st_size} bytes; the manifest records {sizes[name]}")
+            elif full and file_sha256(path) != digest:
+                found.append(f"{path}: checksum differs from the manifest (the file changed after it was built)")
+        return found
+
     @property
     def metrics(self) -> dict:
         return self.manifest.get("metrics", {})
@@ -79,6 +110,9 @@ class Artifact:
         found = store.get(stage, key)
         if found is None:
             raise UserError(f"{self.path}: its {stage} artifact {store.path(stage, key)} is missing")
+        damage = found.problems()
+        if damage:
+            raise UserError(f"{self.path}: its {stage} artifact is damaged: {damage[0]}")
         return found
 
     @classmethod
@@ -92,7 +126,11 @@ class Artifact:
         found = json.loads(manifest.read_text()).get("stage")
         if found != stage:
             raise UserError(f"{key_name}={path}: a {found!r} artifact; expected a {stage} artifact")
-        return cls(stage, path.name, path)
+        artifact = cls(stage, path.name, path)
+        damage = artifact.problems()
+        if damage:
+            raise UserError(f"{key_name}={path}: damaged artifact: {damage[0]}")
+        return artifact
 
 
 class ArtifactStore:
@@ -130,28 +168,39 @@ class ArtifactStore:
         inputs: dict[str, str],
         builder: Callable[[Path], dict],
         force: bool = False,
+        verify: str = "size",
+        on_damage: str = "error",
+        warn: Callable[[str], None] = print,
     ) -> tuple[Artifact, bool]:
-        """Return ``(artifact, built)``: reuse a finished artifact, or run ``builder(work_dir)``.
+        """Return ``(artifact, built)``: reuse a finished, intact artifact, or run ``builder(work_dir)``.
 
         ``builder`` writes its files into the work directory and returns the metrics dict.
         ``force`` rebuilds from scratch (the old artifact and any checkpoints are removed).
+        A reused artifact is checked first (``verify``: ``size`` or ``full``, see
+        :meth:`Artifact.problems`); a damaged one raises a UserError naming the file
+        (``on_damage=error``) or is removed and rebuilt with one ``warn`` line (``rebuild``).
         """
         with self._lock(stage, key):
             final, work = self.path(stage, key), self.work_path(stage, key)
             if force:
                 shutil.rmtree(final, ignore_errors=True)
                 shutil.rmtree(work, ignore_errors=True)
-            existing = self.get(stage, key)
-            if existing is not None:
-                return existing, False
+            if final.is_dir():
+                existing = Artifact(stage, key, final)
+                damage = existing.problems(full=verify == "full")
+                if not damage:
+                    return existing, False
+                if on_damage == "error":
+                    raise UserError(f"damaged {stage} artifact: {damage[0]}; rebuild it with stages.force=[{stage}]"
+                                    + (f" ({len(damage) - 1} more problem(s))" if len(damage) > 1 else ""))
+                warn(f"[damaged] {stage} {key}: {damage[0]}; rebuilding it (artifacts.on_damage=rebuild)")
+                shutil.rmtree(final)
             work.mkdir(parents=True, exist_ok=True)
             started = time.time()
             metrics = builder(work)
-            files = {
-                str(p.relative_to(work)): file_sha256(p)
-                for p in sorted(work.rglob("*"))
-                if p.is_file() and not _is_scratch(p.relative_to(work))
-            }
+            kept = [p for p in sorted(work.rglob("*")) if p.is_file() and not _is_scratch(p.relative_to(work))]
+            files = {str(p.relative_to(work)): file_sha256(p) for p in kept}
+            sizes = {str(p.relative_to(work)): p.stat().st_size for p in kept}
             _remove_scratch(work)
             write_json_atomic(
                 work / MANIFEST,
@@ -161,6 +210,7 @@ class ArtifactStore:
                     "config": config_slice,
                     "inputs": inputs,
                     "files": files,
+                    "sizes": sizes,
                     "metrics": metrics,
                     "build_seconds": round(time.time() - started, 3),
                     "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
@@ -169,14 +219,11 @@ class ArtifactStore:
             os.replace(work, final)
             return Artifact(stage, key, final), True
 
-    def verify(self, artifact: Artifact) -> list[str]:
-        """Files whose checksum no longer matches the manifest (empty when intact)."""
-        bad = []
-        for name, digest in artifact.manifest["files"].items():
-            path = artifact.path / name
-            if not path.is_file() or file_sha256(path) != digest:
-                bad.append(name)
-        return bad
+    def artifacts(self, stage: str | None = None) -> list[Artifact]:
+        """Every finished artifact folder (one with a manifest file), of one stage or all, sorted."""
+        stage_dirs = [self.root / stage] if stage else sorted(p for p in self.root.glob("*") if p.is_dir())
+        return [Artifact(d.name, p.name, p) for d in stage_dirs for p in sorted(d.glob("*"))
+                if p.is_dir() and not p.name.startswith(".") and (p / MANIFEST).exists()]
 
 
 SCRATCH_DIR = "checkpoints"  # resumable training state; dropped once the artifact is complete

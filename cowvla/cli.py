@@ -7,6 +7,7 @@
     cowvla data generate preset=smoke          # just the benchmark's dataset
     cowvla bench env                           # speed figures, measured side by side
     cowvla runs --format md                    # the local run registry
+    cowvla artifacts verify                    # recompute every artifact's checksums
 
 Everything after the subcommand is Hydra overrides (``key=value``), except the few flags each
 subcommand documents. Each module has ``usage()`` (its ``--help``) and ``run(args) -> int``.
@@ -30,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "data": ("data", "generate or inspect the benchmark dataset"),
     "bench": ("bench", "speed and memory, measured side by side"),
     "runs": ("runs", "list local runs"),
+    "artifacts": ("artifacts", "verify built artifacts (checksums)"),
 }
 USAGE = f"usage: cowvla {{{','.join(COMMANDS)}}} [OVERRIDES ...] (cowvla SUBCOMMAND --help)"
 

@@ -17,6 +17,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from cowvla.artifacts import DAMAGE_POLICIES, VERIFY_LEVELS
 from cowvla.config.schema import SUITE_NAMES, register_schema
 from cowvla.errors import UserError
 from cowvla.paths import config_dir
@@ -135,6 +136,8 @@ def validate(cfg: DictConfig) -> None:
     _choice("tracker.kind", cfg.tracker.kind, ("wandb", "none"))
     _choice("tracker.mode", cfg.tracker.mode, ("offline", "online", "disabled"))
     _choice("device", cfg.device, ("auto", "cpu", "cuda"))
+    _choice("artifacts.verify", cfg.artifacts.verify, VERIFY_LEVELS)
+    _choice("artifacts.on_damage", cfg.artifacts.on_damage, DAMAGE_POLICIES)
     if pre.layout == "latent_action":
         _check(cfg.lam.kind != "none", "pretrain.layout=latent_action needs lam=lapa or lam=villa_x")
     if pre.target == "wan":

@@ -195,6 +195,12 @@ class StagesConf:
 
 
 @dataclass
+class ArtifactsConf:
+    verify: str = MISSING  # size | full: what reusing an artifact checks (cowvla.artifacts.VERIFY_LEVELS)
+    on_damage: str = MISSING  # error | rebuild (cowvla.artifacts.DAMAGE_POLICIES)
+
+
+@dataclass
 class AnalysisConf:
     """``cowvla analyze WHAT``: which artifacts and runs to read, and how much to compute."""
 
@@ -239,6 +245,7 @@ class CowvlaConf:
     tracker: TrackerConf = field(default_factory=TrackerConf)
     paths: PathsConf = field(default_factory=PathsConf)
     stages: StagesConf = field(default_factory=StagesConf)
+    artifacts: ArtifactsConf = field(default_factory=ArtifactsConf)
     analysis: AnalysisConf = field(default_factory=AnalysisConf)
     figures: FiguresConf = field(default_factory=FiguresConf)
     # Model family configs (sizes), set by the preset; validated by each family's dataclass.

@@ -100,14 +100,16 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
             # except for a cache built for this very stage just before it (Stage.feeds_next).
             if reseed:
                 seed_everything(cfg.seed)
-            with start_run(cfg, stage.name, key, runs_root(cfg)) as run:
+            with start_run(cfg, stage.name, key, runs_root(cfg), {d: a.key for d, a in inputs.items()}) as run:
                 ctx = StageContext(cfg=cfg, store=store, inputs=inputs, device=device, tracker=run)
                 metrics = stage.build(ctx, work_dir)
                 run.summarize(metrics)
             return metrics
 
         artifact, _ = store.build(stage.name, key, config_slice, {d: a.key for d, a in inputs.items()}, builder,
-                                  force=stage.name in cfg.stages.force or name in cfg.stages.force)
+                                  force=stage.name in cfg.stages.force or name in cfg.stages.force,
+                                  verify=cfg.artifacts.verify, on_damage=cfg.artifacts.on_damage,
+                                  warn=lambda line: print(line, file=sys.stderr))
         seconds = time.perf_counter() - started
         outcomes[name] = StageOutcome(name, key, not ran, seconds, artifact)
         reseed = not (ran and stage.feeds_next)

@@ -15,6 +15,7 @@ def load_runs(runs_root: Path) -> pd.DataFrame:
     rows = []
     for info_path in sorted(Path(runs_root).glob("*/run.json")):
         info = json.loads(info_path.read_text())
+        info.pop("config", None)  # the resolved config: `cowvla runs show RUN`, not a table column
         summary_path = info_path.with_name("summary.json")
         if summary_path.is_file():
             summary = json.loads(summary_path.read_text())

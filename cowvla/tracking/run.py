@@ -5,6 +5,9 @@ Local layout (``paths.runs/<run_id>/``): ``config.yaml`` (resolved Hydra config)
 logged step) and ``summary.json`` (final metrics). W&B gets the same: ``group`` = experiment
 or sweep, ``job_type`` = stage, tags = ablation and benchmark, config = resolved config, and
 writes its offline files under ``<run_id>/wandb``.
+
+W&B is a mirror, never a reason to lose a run: if it fails to start or fails mid-run, one
+warning line goes to stderr, ``run.json`` records why, and the stage goes on with local files.
 """
 
 from __future__ import annotations
@@ -12,14 +15,17 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import time
 import uuid
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import write_json_atomic
+from cowvla.tracking.provenance import code_version, library_versions, seeds
 
 
 def _jsonable(value: Any) -> Any:
@@ -48,14 +54,12 @@ class TrackedRun:
         row["time"] = round(time.time(), 3)
         self._metrics_file.write(json.dumps(row) + "\n")
         self._metrics_file.flush()
-        if self.wandb is not None:
-            self.wandb.log(metrics, step=step)
+        self._mirror(lambda run: run.log(metrics, step=step))
 
     def summarize(self, metrics: dict[str, Any]) -> None:
         self._summary.update({k: _jsonable(v) for k, v in metrics.items()})
         write_json_atomic(self.dir / "summary.json", self._summary)
-        if self.wandb is not None:
-            self.wandb.summary.update(metrics)
+        self._mirror(lambda run: run.summary.update(metrics))
 
     def log_table(self, name: str, frame) -> None:
         """A pandas DataFrame: CSV next to the run files, and a W&B table."""
@@ -63,7 +67,7 @@ class TrackedRun:
         if self.wandb is not None:
             import wandb
 
-            self.wandb.log({name: wandb.Table(dataframe=frame)})
+            self._mirror(lambda run: run.log({name: wandb.Table(dataframe=frame)}))
 
     def log_media(self, name: str, path: Path) -> None:
         """An image (png) or a video (mp4) already written to disk."""
@@ -71,15 +75,24 @@ class TrackedRun:
             return
         import wandb
 
-        media = wandb.Video(str(path), format="mp4") if str(path).endswith(".mp4") else wandb.Image(str(path))
-        self.wandb.log({name: media})
+        self._mirror(lambda run: run.log({name: wandb.Video(str(path), format="mp4") if str(path).endswith(".mp4")
+                                          else wandb.Image(str(path))}))
 
     def finish(self, status: str = "finished") -> None:
         self.info.update(status=status, finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
-        write_json_atomic(self.dir / "run.json", self.info)
         self._metrics_file.close()
-        if self.wandb is not None:
-            self.wandb.finish(exit_code=0 if status == "finished" else 1)
+        self._mirror(lambda run: run.finish(exit_code=0 if status == "finished" else 1))
+        write_json_atomic(self.dir / "run.json", self.info)
+
+    def _mirror(self, call: Callable[[Any], None]) -> None:
+        """Send one thing to W&B; on the first failure warn once and go on with local files only."""
+        if self.wandb is None:
+            return
+        try:
+            call(self.wandb)
+        except Exception as exc:  # any W&B failure: the local files are the record
+            self.wandb = None
+            self.info["wandb_error"] = _wandb_warning(exc, "mid-run", self.dir)
 
     def __enter__(self) -> "TrackedRun":
         return self
@@ -88,8 +101,13 @@ class TrackedRun:
         self.finish("finished" if exc_type is None else "failed")
 
 
-def start_run(cfg: DictConfig, stage: str, key: str, runs_root: Path) -> TrackedRun:
-    """Create the run directory and (unless ``tracker=none``) the W&B run for one stage."""
+def start_run(cfg: DictConfig, stage: str, key: str, runs_root: Path, inputs: dict[str, str] | None = None) -> TrackedRun:
+    """Create the run directory and (unless ``tracker=none``) the W&B run for one stage.
+
+    ``inputs`` are the keys of the artifacts the stage reads, by stage: with the code version,
+    the seeds, the library versions and the resolved config they make ``run.json`` enough to
+    reproduce the run (``cowvla runs show RUN`` prints them).
+    """
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{stage}-{key[:8]}-{uuid.uuid4().hex[:4]}"
     run_dir = runs_root / run_id
     run_dir.mkdir(parents=True, exist_ok=False)
@@ -106,14 +124,33 @@ def start_run(cfg: DictConfig, stage: str, key: str, runs_root: Path) -> Tracked
         "tags": tags,
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "code": code_version(),
+        "seeds": seeds(cfg),
+        "inputs": dict(inputs or {}),
+        "libraries": library_versions(),
+        "config": OmegaConf.to_container(cfg, resolve=True),
     }
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     write_json_atomic(run_dir / "run.json", info)
     wandb_run = None
     if cfg.tracker.kind == "wandb" and cfg.tracker.mode != "disabled":
-        import wandb
+        wandb_run = _start_wandb(cfg, run_dir, info, group, stage, tags)
+    return TrackedRun(run_dir, info, cfg, wandb_run)
 
-        os.environ.setdefault("WANDB_SILENT", "true")
+
+def _wandb_warning(exc: BaseException, when: str, run_dir: Path) -> str:
+    """Print the one warning line for a W&B failure; returns what run.json records."""
+    reason = f"{type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[0]}"
+    print(f"warning: W&B failed {when} ({reason}); the run goes on, tracked in local files only ({run_dir})",
+          file=sys.stderr)
+    return f"{when}: {reason}"
+
+
+def _start_wandb(cfg: DictConfig, run_dir: Path, info: dict, group: str, stage: str, tags: list[str]) -> Any | None:
+    import wandb
+
+    os.environ.setdefault("WANDB_SILENT", "true")
+    try:
         wandb_run = wandb.init(
             project=cfg.tracker.project,
             entity=cfg.tracker.entity,
@@ -122,10 +159,14 @@ def start_run(cfg: DictConfig, stage: str, key: str, runs_root: Path) -> Tracked
             group=group,
             job_type=stage,
             tags=tags,
-            name=run_id,
-            config=OmegaConf.to_container(cfg, resolve=True),
+            name=info["run_id"],
+            config=info["config"],
             reinit="finish_previous",
         )
-        info["wandb_id"] = wandb_run.id
+    except Exception as exc:  # any W&B failure: the local files are the record
+        info["wandb_error"] = _wandb_warning(exc, "at init", run_dir)
         write_json_atomic(run_dir / "run.json", info)
-    return TrackedRun(run_dir, info, cfg, wandb_run)
+        return None
+    info["wandb_id"] = wandb_run.id
+    write_json_atomic(run_dir / "run.json", info)
+    return wandb_run

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from cowvla.artifacts import MANIFEST, ArtifactStore, artifact_key
+from cowvla.errors import UserError
 
 
 def test_key_changes_with_config_and_inputs_only():
@@ -36,11 +37,70 @@ def test_build_then_reuse_and_manifest(tmp_path: Path):
     assert manifest["stage"] == "vq" and manifest["key"] == "k1" and manifest["metrics"] == {"psnr": 30.0}
     assert list(manifest["files"]) == ["weights.bin"]  # training scratch is not part of the artifact
     assert not (art.path / "checkpoints").exists()
-    assert store.verify(art) == []
+    assert manifest["sizes"] == {"weights.bin": 3}
+    assert art.problems(full=True) == []
     again, built_again = store.build("vq", "k1", {"lr": 1}, {"data": "d"}, builder)
     assert not built_again and again.path == art.path and len(calls) == 1
-    (art.path / "weights.bin").write_bytes(b"tampered")
-    assert store.verify(art) == ["weights.bin"]
+
+
+def _built(tmp_path: Path) -> tuple[ArtifactStore, Path, list]:
+    store, calls = ArtifactStore(tmp_path), []
+
+    def builder(work: Path) -> dict:
+        calls.append(work)
+        (work / "model").mkdir()
+        (work / "model" / "weights.bin").write_bytes(b"0123456789")
+        return {}
+
+    store.build("vq", "k1", {}, {}, builder)
+    return store, tmp_path / "vq" / "k1", calls
+
+
+DAMAGE = {  # how an artifact gets damaged -> what the one-line report says
+    "truncated": (lambda a: (a / "model" / "weights.bin").write_bytes(b"01234"),
+                  "model/weights.bin: 5 bytes; the manifest records 10"),
+    "deleted": (lambda a: (a / "model" / "weights.bin").unlink(), "model/weights.bin: missing"),
+    "manifest garbled": (lambda a: (a / MANIFEST).write_text('{"files": {"mod'), "manifest.json: unreadable"),
+    "manifest emptied": (lambda a: (a / MANIFEST).write_text("[]"), "manifest.json: has no 'files' table"),
+    "manifest deleted": (lambda a: (a / MANIFEST).unlink(), "manifest.json: missing"),
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
+def test_reusing_a_damaged_artifact_is_an_error_naming_the_file(tmp_path: Path, damage):
+    store, path, calls = _built(tmp_path)
+    DAMAGE[damage][0](path)
+    with pytest.raises(UserError) as error:
+        store.build("vq", "k1", {}, {}, lambda work: calls.append(work) or {})
+    message = str(error.value)
+    assert "\n" not in message and DAMAGE[damage][1] in message and "stages.force=[vq]" in message
+    assert len(calls) == 1  # not rebuilt, not used
+
+
+def test_same_size_edit_is_caught_by_full_verification_only(tmp_path: Path):
+    store, path, calls = _built(tmp_path)
+    (path / "model" / "weights.bin").write_bytes(b"9876543210")
+    assert store.build("vq", "k1", {}, {}, lambda work: {})[1] is False  # the cheap check passes
+    with pytest.raises(UserError, match="weights.bin: checksum differs"):
+        store.build("vq", "k1", {}, {}, lambda work: {}, verify="full")
+
+
+def test_damaged_artifact_is_rebuilt_with_one_warning_when_asked(tmp_path: Path):
+    store, path, calls = _built(tmp_path)
+    (path / "model" / "weights.bin").write_bytes(b"01")
+    warnings = []
+    def rebuild(work):
+        (work / "fresh.bin").write_bytes(b"ok")
+        return {}
+    artifact, built = store.build("vq", "k1", {}, {}, rebuild, on_damage="rebuild", warn=warnings.append)
+    assert built and artifact.problems(full=True) == [] and list(artifact.manifest["files"]) == ["fresh.bin"]
+    assert len(warnings) == 1 and "weights.bin: 2 bytes" in warnings[0] and "rebuilding" in warnings[0]
+
+
+def test_store_lists_finished_artifacts_only(tmp_path: Path):
+    store, path, _ = _built(tmp_path)
+    store.work_path("vq", "k2").mkdir()  # a build in progress is not an artifact
+    assert [(a.stage, a.key) for a in store.artifacts()] == [("vq", "k1")] == [(a.stage, a.key) for a in store.artifacts("vq")]
 
 
 def test_failed_build_leaves_no_artifact(tmp_path: Path):
