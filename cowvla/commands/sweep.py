@@ -33,7 +33,7 @@ LAUNCHERS = ("serial", "joblib", "submitit_local", "slurm")
 
 def _split_args(args: list[str]) -> tuple[str, bool, bool, list[int] | None, list[str]]:
     """(name, -m, --plan, --only indices, overrides)."""
-    if not args or args[0].startswith("-"):
+    if not args or args[0].startswith("-") or "=" in args[0]:
         raise UserError(f"sweep: name a sweep, one of {', '.join(sweep_names())}")
     name, rest = args[0], list(args[1:])
     only = None

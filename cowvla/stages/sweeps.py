@@ -19,15 +19,56 @@ from cowvla.paths import sweep_names, sweeps_dir
 from cowvla.stages.pipeline import plan_keys, store_for
 
 
+OPTUNA_PARAM_TYPES = ("float", "int", "categorical")  # what the cowvla_optuna sweeper can suggest
+OPTUNA_DEFAULTS = {"storage": None, "seed": 0}  # study_name defaults to the sweep's name
+
+
 def load_sweep(name: str) -> DictConfig:
+    """The sweep file ``sweeps/NAME.yaml``, checked before anything runs (an Optuna space included)."""
     path = sweeps_dir() / f"{name}.yaml"
     if not path.is_file():
         raise UserError(f"unknown sweep {name!r}: expected one of {', '.join(sweep_names())}")
-    spec = OmegaConf.load(path)
+    try:
+        spec = OmegaConf.load(path)
+    except Exception as exc:  # YAML's own errors: which line, and what the parser expected
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark else ""
+        raise UserError(f"{path}:{where}: not valid YAML ({getattr(exc, 'problem', None) or exc}); "
+                        "expected a sweep file like sweeps/lambda_grid.yaml") from None
+    if not isinstance(spec, DictConfig):
+        raise UserError(f"{path}: a YAML list; expected a mapping with base and one of points, grid, optuna")
     kinds = [k for k in ("points", "grid", "optuna") if k in spec]
     if len(kinds) != 1:
         raise UserError(f"{path}: needs exactly one of points, grid, optuna; found {kinds or 'none'}")
+    if "optuna" in spec:
+        spec.optuna = _checked_study(path, name, spec.optuna)
     return spec
+
+
+def _checked_study(path, name: str, study: DictConfig) -> DictConfig:
+    """The ``optuna:`` block with its defaults filled in; a UserError naming the first bad key."""
+    missing = [k for k in ("direction", "objective", "n_trials", "params") if k not in study]
+    if missing:
+        raise UserError(f"{path}: optuna.{missing[0]} is missing; expected direction, objective, n_trials, params")
+    if study.direction not in ("maximize", "minimize"):
+        raise UserError(f"{path}: optuna.direction={study.direction}; expected maximize or minimize")
+    if not isinstance(study.n_trials, int) or study.n_trials < 1:
+        raise UserError(f"{path}: optuna.n_trials={study.n_trials}; expected a positive integer")
+    if not isinstance(study.params, DictConfig) or not study.params:
+        raise UserError(f"{path}: optuna.params; expected a mapping from config key to {{type, low, high}} or {{type: categorical, choices}}")
+    for key, param in study.params.items():
+        where = f"{path}: optuna.params.{key}"
+        kind = param.get("type", "float") if isinstance(param, DictConfig) else None
+        if kind not in OPTUNA_PARAM_TYPES:
+            raise UserError(f"{where}: type {kind!r}, expected one of {', '.join(OPTUNA_PARAM_TYPES)}")
+        if kind == "categorical":
+            if not param.get("choices"):
+                raise UserError(f"{where}: expected a non-empty list of choices")
+            continue
+        low, high = param.get("low"), param.get("high")
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)) or not low < high:
+            raise UserError(f"{where}: low={low}, high={high}; expected two numbers with low < high")
+    return OmegaConf.merge({"study_name": name, **OPTUNA_DEFAULTS}, study)
 
 
 def sweep_points(spec: DictConfig) -> list[list[str]]:

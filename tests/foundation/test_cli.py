@@ -7,12 +7,13 @@ import pytest
 from cowvla.cli import COMMANDS, main
 from cowvla.paths import ablation_names
 from tests.conftest import run_cli
+from tests.foundation.test_bad_input import CATALOGUE
 
 
 def test_top_help_lists_every_subcommand():
     result = run_cli("--help")
     assert result.returncode == 0
-    for name in ("train", "sweep", "eval", "analyze", "data", "bench", "runs"):
+    for name in COMMANDS:
         assert f"  {name} " in result.stdout
 
 
@@ -29,23 +30,14 @@ def test_train_help_lists_the_ablations_on_disk():
         assert name in result.stdout
 
 
-@pytest.mark.parametrize(
-    "args, expected",
-    [
-        (["train", "+ablation=nope"], "unknown ablation 'nope'"),
-        (["train", "finetune.lamda1=0.1"], "finetune.lamda1"),
-        (["train", "finetune.lambda2=-1"], "finetune.lambda2=-1.0: must be >= 0"),
-        (["train", "finetune.n_keyframes=0"], "N must be >= 1"),
-        (["train", "benchmark.image_size=40"], "benchmark.image_size=40"),
-        (["eval", "policy=oracle"], "eval.policy=oracle: expected one of"),
-        (["bench", "gpu"], "bench: expected one of"),
-        (["frobnicate"], "unknown subcommand 'frobnicate'"),
-        (["runs", "--format", "xml"], "--format xml"),
-        (["data", "info", "no_such_dataset"], "dataset directory does not exist"),
-        (["eval", "checkpoint=no_such_dir"], "eval.checkpoint=no_such_dir: not an artifact"),
-    ],
-)
-def test_bad_input_exits_2_with_one_line_and_leaves_nothing(tmp_path, args, expected):
+# A few rows of the bad-input catalogue (tests/foundation/test_bad_input.py runs all of them
+# in-process) through the real entry point in a subprocess.
+THROUGH_ENTRY_POINT = ("unknown-subcommand", "misspelt-key", "unknown-ablation", "sweep-unknown", "unknown-policy")
+
+
+@pytest.mark.parametrize("case", [row for row in CATALOGUE if row[0] in THROUGH_ENTRY_POINT], ids=lambda row: row[0])
+def test_bad_input_exits_2_with_one_line_and_leaves_nothing(tmp_path, case):
+    _, args, expected, _ = case
     result = run_cli(*args, f"paths.root={tmp_path}", cwd=tmp_path)
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]

@@ -1,0 +1,134 @@
+"""The bad-input catalogue: every row is a command a user might type, ending in exit 2 and one line.
+
+Each row runs the real CLI ``main()`` in this process (a subprocess per row would cost seconds of
+interpreter start each; ``test_cli.py`` runs a few rows through the real entry point) and checks
+the exit code, that stderr is exactly one line naming the problem and what is expected, and that
+nothing was written under ``paths.root``. README.md ("When the input is wrong") lists the rows.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cowvla.cli import main
+from cowvla.paths import sweeps_dir
+from tests.conftest import REPO
+
+# A broken sweep file per name, for rows that point COWVLA_SWEEPS_DIR at them.
+BAD_SWEEPS = {
+    "bad_space": "base: []\noptuna:\n  direction: maximize\n  objective: success/average\n  n_trials: 2\n"
+                 "  params:\n    finetune.lambda1: {type: gaussian, low: 0, high: 1}\n",
+    "bad_range": "base: []\noptuna:\n  direction: maximize\n  objective: success/average\n  n_trials: 2\n"
+                 "  params:\n    finetune.lambda1: {type: float, low: 1.0, high: 0.0}\n",
+    "bad_yaml": "base: [\noptuna: {params: }\n",
+    "no_objective": "base: []\noptuna: {direction: maximize, n_trials: 2, params: {seed: {type: int, low: 0, high: 3}}}\n",
+    "no_kind": "base: []\n",
+}
+
+
+def _artifact(folder: Path, stage: str, files: dict[str, str] | None = None) -> Path:
+    """A folder with a manifest claiming ``stage`` and listing ``files`` (name -> sha256, none written)."""
+    folder.mkdir(parents=True)
+    (folder / "manifest.json").write_text(json.dumps({"stage": stage, "files": files or {}}))
+    return folder
+
+
+def _lerobot_without_info(folder: Path) -> Path:
+    (folder / "data").mkdir(parents=True)
+    return folder
+
+
+def _lerobot_with_garbled_info(folder: Path) -> Path:
+    (folder / "meta").mkdir(parents=True)
+    (folder / "meta" / "info.json").write_text("{codebase_version: v3.0")
+    return folder
+
+
+# (id, arguments, what the one line must say, an optional maker of a file the arguments name ({input}))
+CATALOGUE = [
+    # the command line
+    ("unknown-subcommand", ["frobnicate"], "unknown subcommand 'frobnicate'; expected one of", None),
+    ("runs-bad-format", ["runs", "--format", "xml"], "--format xml: expected one of table, csv, md, json", None),
+    ("runs-unknown-flag", ["runs", "--colour"], "unknown option --colour; expected --group", None),
+    ("runs-show-unknown-run", ["runs", "show", "no_such_run"], "runs show no_such_run: no run", None),
+    ("bench-unknown", ["bench", "gpu"], "bench: expected one of", None),
+    ("data-no-action", ["data"], "data: expected one of generate, info", None),
+    ("artifacts-no-action", ["artifacts"], "artifacts: expected one of verify", None),
+    ("artifacts-unknown", ["artifacts", "verify", "vq/0123"], "artifacts verify vq/0123: no such artifact", None),
+    ("sweep-no-name", ["sweep"], "sweep: name a sweep, one of", None),
+    ("sweep-unknown", ["sweep", "lambda_gird", "-m"], "unknown sweep 'lambda_gird': expected one of", None),
+    ("sweep-unknown-flag", ["sweep", "lambda_grid", "--dry"], "unknown option --dry; expected -m, --plan or --only", None),
+    ("sweep-only-out-of-range", ["sweep", "lambda_grid", "--only", "99"], "the sweep has runs 0..", None),
+    ("sweep-bad-launcher", ["sweep", "lambda_grid", "-m", "launcher=kubernetes"], "launcher=kubernetes: expected one of", None),
+    ("analyze-unknown", ["analyze", "mood"], "unknown analysis 'mood': expected one of", None),
+    # overrides
+    ("unknown-ablation", ["train", "+ablation=nope"], "unknown ablation 'nope': expected one of", None),
+    ("unknown-preset", ["train", "preset=huge"], "unknown preset 'huge': expected one of cpu, paper, smoke", None),
+    ("unknown-group-option", ["train", "lme=foo"], "unknown lme 'foo': expected one of vidtwin, wan", None),
+    ("misspelt-key", ["train", "finetune.lamda1=0.1"], "override 'finetune.lamda1': no such config key", None),
+    ("ill-typed-int", ["train", "finetune.n_keyframes=two"], "finetune.n_keyframes=two: expected a value of type Integer", None),
+    ("ill-typed-seed", ["train", "seed=abc"], "seed=abc: expected a value of type Integer", None),
+    ("negative-weight", ["train", "finetune.lambda2=-1"], "finetune.lambda2=-1.0: must be >= 0", None),
+    ("zero-keyframes", ["train", "finetune.n_keyframes=0"], "finetune.n_keyframes=0: N must be >= 1", None),
+    ("clutter-out-of-range", ["train", "benchmark.clutter=2"], "benchmark.clutter=2.0: expected 0 (plain table) .. 1", None),
+    ("image-size-unrendered", ["train", "benchmark.image_size=40"], "benchmark.image_size=40: the renderer makes", None),
+    ("image-size-vq-grid", ["train", "benchmark.image_size=48", "model.vq.block_out_channels=[16,16,32,32,64,64]"],
+     "benchmark.image_size=48: not divisible by the VQ tokenizer's patch size 32", None),
+    ("unknown-suite", ["eval", "eval.suites=[spatial,kitchen]"], "eval.suites: unknown suite 'kitchen'", None),
+    ("unknown-policy", ["eval", "policy=oracle"], "eval.policy=oracle: expected one of", None),
+    ("unknown-device", ["train", "device=tpu"], "device=tpu: expected one of auto, cpu, cuda", None),
+    ("unknown-verify-level", ["train", "artifacts.verify=sometimes"], "artifacts.verify=sometimes: expected one of size, full", None),
+    ("unknown-force-stage", ["train", "stages.force=[finetuning]"], "stages.force: unknown stage(s) ['finetuning']", None),
+    ("incompatible-choices", ["train", "+ablation=motion_cot", "lme=wan"], "pretrain.target=motion needs lme=vidtwin", None),
+    # files the overrides point at
+    ("checkpoint-missing", ["eval", "checkpoint={input}"], "not an artifact (no manifest.json)", lambda d: d / "nothing"),
+    ("checkpoint-wrong-stage", ["eval", "checkpoint={input}"], "a 'vq' artifact; expected a finetune artifact",
+     lambda d: _artifact(d / "vq_artifact", "vq")),
+    ("checkpoint-damaged", ["eval", "checkpoint={input}"], "damaged artifact: ",
+     lambda d: _artifact(d / "ft_artifact", "finetune", {"model/model.safetensors": "0" * 64})),
+    ("dataset-missing", ["data", "info", "{input}"], "dataset directory does not exist", lambda d: d / "no_such_dataset"),
+    ("lerobot-without-info", ["data", "info", "{input}"], "meta/info.json", lambda d: _lerobot_without_info(d / "ds")),
+    ("lerobot-garbled-info", ["data", "info", "{input}"], "meta/info.json", lambda d: _lerobot_with_garbled_info(d / "ds")),
+    ("optuna-unknown-param-type", ["sweep", "bad_space", "-m"], "optuna.params.finetune.lambda1: type 'gaussian', expected one of float, int, categorical", None),
+    ("optuna-empty-range", ["sweep", "bad_range", "-m"], "optuna.params.finetune.lambda1: low=1.0, high=0.0; expected", None),
+    ("optuna-missing-key", ["sweep", "no_objective", "-m"], "optuna.objective is missing; expected", None),
+    ("sweep-file-not-yaml", ["sweep", "bad_yaml", "-m"], "bad_yaml.yaml: line 3: not valid YAML", None),
+    ("sweep-file-without-runs", ["sweep", "no_kind", "--plan"], "needs exactly one of points, grid, optuna", None),
+]
+
+
+@pytest.fixture
+def sweeps(tmp_path: Path, monkeypatch) -> None:
+    """The shipped sweeps plus the broken ones above, in a folder outside paths.root."""
+    folder = tmp_path / "sweeps"
+    folder.mkdir()
+    for shipped in sweeps_dir().glob("*.yaml"):
+        (folder / shipped.name).write_text(shipped.read_text())
+    for name, text in BAD_SWEEPS.items():
+        (folder / f"{name}.yaml").write_text(text)
+    monkeypatch.setenv("COWVLA_SWEEPS_DIR", str(folder))
+
+
+@pytest.mark.parametrize("case", CATALOGUE, ids=[row[0] for row in CATALOGUE])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path: Path, sweeps, capsys, monkeypatch):
+    _, args, expected, make_input = case
+    inputs, root = tmp_path / "inputs", tmp_path / "root"
+    inputs.mkdir(), root.mkdir()
+    given = make_input(inputs) if make_input else None
+    args = [a.replace("{input}", str(given)) for a in args]
+    monkeypatch.chdir(root)  # anything written to the working directory would show up too
+    code = main([*args, *([] if args[0] == "frobnicate" else [f"paths.root={root}"])])
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, err
+    assert len(lines) == 1 and expected in lines[0], err
+    assert sorted(p.name for p in root.rglob("*")) == []
+
+
+def test_the_readme_lists_every_row_of_the_catalogue():
+    section = (REPO / "README.md").read_text().split("## When the input is wrong", 1)[1].split("\n## ", 1)[0]
+    listed = [line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    assert listed[1:] == [row[0] for row in CATALOGUE]  # listed[0] is the table's head
