@@ -1,0 +1,130 @@
+"""Fault injection through real ``cowvla`` subprocesses: kills, two commands at once, damage, W&B down.
+
+Slow tier (``-m slow``), on the smoke preset with a few more steps where a kill must land
+inside a stage. Each test states the fault, checks what happened and that nothing was lost.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cowvla.artifacts import MANIFEST, file_sha256
+from cowvla.cli import main
+from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
+from tests.conftest import REPO, run_cli
+
+pytestmark = pytest.mark.slow
+SMOKE = ["+ablation=motion_cot", "preset=smoke", "device=cpu", "tracker=none"]
+# Long enough that a kill lands inside vq and inside finetune (no learning curve: its
+# evaluations would only slow the kill down).
+LONG = ["tokenizer.vq.optim.steps=40", "tokenizer.vq.optim.ckpt_every=5",
+        "finetune.optim.steps=200", "finetune.optim.ckpt_every=20", "finetune.curve_every=0"]
+TRAINED = ("vq", "lme", "pretrain", "finetune")
+
+
+def _start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "cowvla.cli", *args], cwd=REPO, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "OMP_NUM_THREADS": "1", "WANDB_SILENT": "true"})
+
+
+def _kill_at(proc: subprocess.Popen, root: Path, stage: str, step: int, timeout: float = 240) -> int:
+    """SIGKILL ``proc`` once ``stage``'s checkpoint reaches ``step``; returns the checkpointed step."""
+    deadline = time.time() + timeout
+    pattern = f"artifacts/{stage}/.work-*/checkpoints/{CHECKPOINT_NAME}"
+    while time.time() < deadline:
+        assert proc.poll() is None, f"finished before the kill: {proc.communicate()[1][-3000:]}"
+        found = list(root.glob(pattern))
+        if found and checkpoint_step(found[0]) >= step:
+            proc.send_signal(signal.SIGKILL)
+            proc.communicate()
+            return checkpoint_step(found[0])
+        time.sleep(0.1)
+    proc.kill()
+    raise AssertionError(f"no {stage} checkpoint at step {step} within {timeout}s")
+
+
+def _model_digests(root: Path) -> dict[str, str]:
+    return {stage: file_sha256(next((root / "artifacts" / stage).glob("*/model/model.safetensors")))
+            for stage in TRAINED}
+
+
+def _ran(stdout: str) -> list[tuple[str, str]]:
+    """(stage, key) of every ``[ran ...]`` line the pipeline printed."""
+    return [tuple(line.split("]", 1)[1].split()[:2]) for line in stdout.splitlines() if line.startswith("[ran")]
+
+
+def test_sigkill_inside_vq_then_inside_finetune_resumes_to_identical_weights(tmp_path: Path):
+    killed, fresh = tmp_path / "killed", tmp_path / "fresh"
+    vq_at = _kill_at(_start("train", *SMOKE, *LONG, f"paths.root={killed}"), killed, "vq", 10)
+    second = _start("train", *SMOKE, *LONG, f"paths.root={killed}")
+    finetune_at = _kill_at(second, killed, "finetune", 60)
+    assert 10 <= vq_at < 40 and 60 <= finetune_at < 200
+    resumed = run_cli("train", *SMOKE, *LONG, f"paths.root={killed}", timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert f"[finetune] resuming from checkpoint at step {finetune_at}" in resumed.stderr
+    assert [stage for stage, _ in _ran(resumed.stdout)][0] == "finetune"  # vq .. latents were kept
+
+    uninterrupted = run_cli("train", *SMOKE, *LONG, f"paths.root={fresh}", timeout=300)
+    assert uninterrupted.returncode == 0, uninterrupted.stderr[-3000:]
+    assert _model_digests(killed) == _model_digests(fresh)
+    assert not list(killed.glob("artifacts/*/.work-*"))  # no half-built artifact left behind
+
+
+def test_two_trains_at_once_on_one_root_build_each_artifact_once(tmp_path: Path):
+    procs = [_start("train", *SMOKE, f"paths.root={tmp_path}") for _ in range(2)]
+    outs = [p.communicate(timeout=400) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [err[-2000:] for _, err in outs]
+    built = _ran(outs[0][0]) + _ran(outs[1][0])
+    assert len(built) == len(set(built))  # no artifact built by both
+    assert {s for s, _ in built} >= {"data", "vq", "lme", "pretrain", "finetune", "eval"}
+    runs = [json.loads(p.read_text()) for p in (tmp_path / "runs").glob("*/run.json")]
+    assert len(runs) == len(built) and all(r["status"] == "finished" for r in runs)
+    verify = run_cli("artifacts", "verify", f"paths.root={tmp_path}")
+    assert verify.returncode == 0 and verify.stdout.strip().endswith(f"{len(built)} artifact(s) checked, 0 damaged")
+
+
+def test_damaged_artifact_is_named_in_one_line_never_used_and_rebuilt_on_request(tmp_path: Path, capsys):
+    root = [f"paths.root={tmp_path}", "preset=smoke", "tracker=none"]
+    assert run_cli("data", "generate", *root).returncode == 0
+    artifact = next((tmp_path / "artifacts" / "data").glob("*/"))
+    parquet = next(artifact.glob("demos/data/**/*.parquet"))
+    parquet.write_bytes(parquet.read_bytes()[: parquet.stat().st_size // 2])  # a half-copied file
+
+    reused = run_cli("data", "generate", *root)
+    lines = reused.stderr.strip().splitlines()
+    assert reused.returncode == 2 and len(lines) == 1, reused.stderr
+    assert str(parquet) in lines[0] and "the manifest records" in lines[0] and "stages.force=[data]" in lines[0]
+    assert main(["artifacts", "verify", "data", *root]) == 1  # in-process: the fault is on disk, not in the CLI
+    assert f"damaged  {parquet}" in capsys.readouterr().out
+
+    rebuilt = run_cli("data", "generate", *root, "artifacts.on_damage=rebuild")
+    assert rebuilt.returncode == 0, rebuilt.stderr[-2000:]
+    assert len([line for line in rebuilt.stderr.splitlines() if line.startswith("[damaged]")]) == 1
+    assert main(["artifacts", "verify", *root]) == 0
+
+    (artifact / MANIFEST).write_text((artifact / MANIFEST).read_text()[:40])  # a manifest cut short
+    garbled = run_cli("data", "generate", *root)
+    assert garbled.returncode == 2 and len(garbled.stderr.strip().splitlines()) == 1
+    assert f"{artifact / MANIFEST}: unreadable" in garbled.stderr
+
+
+def test_wandb_failing_at_init_leaves_the_stage_finished_with_one_warning(tmp_path: Path):
+    done = run_cli("data", "generate", "preset=smoke", f"paths.root={tmp_path}", "tracker=wandb_offline",
+                   env={"WANDB__SERVICE_WAIT": "0.001"})  # wandb-core cannot come up in time
+    assert done.returncode == 0, done.stderr[-2000:]
+    warnings = [line for line in done.stderr.splitlines() if "W&B" in line]
+    assert len(warnings) == 1 and warnings[0].startswith("warning: W&B failed at init")
+    run_dir = next((tmp_path / "runs").glob("*-data-*"))
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["status"] == "finished" and info["wandb_error"].startswith("at init")
+    assert (run_dir / "summary.json").is_file() and (run_dir / "config.yaml").is_file()
+    assert next((tmp_path / "artifacts" / "data").glob(f"*/{MANIFEST}")).is_file()
