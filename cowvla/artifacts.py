@@ -53,7 +53,11 @@ def file_sha256(path: Path) -> str:
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON through a temporary file and rename, so readers never see half a file."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str))
+    try:
+        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str))
+    except OSError:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no stray temporary file
+        raise
     os.replace(tmp, path)
 
 

@@ -11,16 +11,20 @@
 
 Everything after the subcommand is Hydra overrides (``key=value``), except the few flags each
 subcommand documents. Each module has ``usage()`` (its ``--help``) and ``run(args) -> int``.
-Bad input (a `UserError`) ends with one line on stderr and exit code 2.
+Bad input (a `UserError`) ends with one line on stderr and exit code 2; a NaN loss or a write
+that failed for lack of room (disk full, quota, file-size limit) with one line and exit code 1.
 """
 
 from __future__ import annotations
 
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
 
-from cowvla.errors import NonFiniteLossError, UserError
+from cowvla.errors import NonFiniteLossError, StorageError, UserError
+
+OUT_OF_ROOM = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)  # a write that failed for lack of room
 
 # name -> (module in cowvla.commands, one-line summary for the top-level help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -60,8 +64,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UserError as exc:
         print(f"cowvla {name}: error: {exc}", file=sys.stderr)
         return 2
-    except NonFiniteLossError as exc:
+    except (NonFiniteLossError, StorageError) as exc:
         print(f"cowvla {name}: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        if exc.errno not in OUT_OF_ROOM:
+            raise
+        print(f"cowvla {name}: error: {exc.filename}: {exc.strerror}; no artifact was half-written; "
+              "make room and rerun (finished stages and checkpoints are reused)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"cowvla {name}: interrupted; rerun the same command to resume", file=sys.stderr)

@@ -10,3 +10,10 @@ class UserError(Exception):
 
 class NonFiniteLossError(RuntimeError):
     """A training loss became NaN or Inf; the last good checkpoint is kept."""
+
+
+class StorageError(RuntimeError):
+    """A write failed for lack of room (disk full, quota, file-size limit); nothing half-written was kept.
+
+    The CLI prints it as one line and exits with code 1; rerunning once there is room resumes.
+    """

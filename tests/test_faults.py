@@ -1,4 +1,4 @@
-"""Fault injection through real ``cowvla`` subprocesses: kills, two commands at once, damage, W&B down.
+"""Fault injection through real ``cowvla`` subprocesses: kills, two commands at once, a full disk, damage, W&B down.
 
 Slow tier (``-m slow``), on the smoke preset with a few more steps where a kill must land
 inside a stage. Each test states the fault, checks what happened and that nothing was lost.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -23,11 +24,19 @@ from tests.conftest import REPO, run_cli
 
 pytestmark = pytest.mark.slow
 SMOKE = ["+ablation=motion_cot", "preset=smoke", "device=cpu", "tracker=none"]
-# Long enough that a kill lands inside vq and inside finetune (no learning curve: its
+# Long enough that a kill lands inside vq, lme and finetune (no learning curve: its
 # evaluations would only slow the kill down).
-LONG = ["tokenizer.vq.optim.steps=40", "tokenizer.vq.optim.ckpt_every=5",
+LONG = ["tokenizer.vq.optim.steps=40", "tokenizer.vq.optim.ckpt_every=5", "lme.optim.steps=40", "lme.optim.ckpt_every=5",
         "finetune.optim.steps=200", "finetune.optim.ckpt_every=20", "finetune.curve_every=0"]
 TRAINED = ("vq", "lme", "pretrain", "finetune")
+
+
+def _file_size_limit(limit: int):
+    """A preexec_fn: files may not grow past ``limit`` bytes (the full disk of a small scratch volume)."""
+    def apply() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead of killing
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return apply
 
 
 def _start(*args: str) -> subprocess.Popen:
@@ -36,8 +45,8 @@ def _start(*args: str) -> subprocess.Popen:
                             env={**os.environ, "OMP_NUM_THREADS": "1", "WANDB_SILENT": "true"})
 
 
-def _kill_at(proc: subprocess.Popen, root: Path, stage: str, step: int, timeout: float = 240) -> int:
-    """SIGKILL ``proc`` once ``stage``'s checkpoint reaches ``step``; returns the checkpointed step."""
+def _kill_at(proc: subprocess.Popen, root: Path, stage: str, step: int, timeout: float = 240) -> tuple[int, str]:
+    """SIGKILL ``proc`` once ``stage``'s checkpoint reaches ``step``; returns that checkpoint's step and the stderr."""
     deadline = time.time() + timeout
     pattern = f"artifacts/{stage}/.work-*/checkpoints/{CHECKPOINT_NAME}"
     while time.time() < deadline:
@@ -45,8 +54,7 @@ def _kill_at(proc: subprocess.Popen, root: Path, stage: str, step: int, timeout:
         found = list(root.glob(pattern))
         if found and checkpoint_step(found[0]) >= step:
             proc.send_signal(signal.SIGKILL)
-            proc.communicate()
-            return checkpoint_step(found[0])
+            return checkpoint_step(found[0]), proc.communicate()[1]
         time.sleep(0.1)
     proc.kill()
     raise AssertionError(f"no {stage} checkpoint at step {step} within {timeout}s")
@@ -62,12 +70,17 @@ def _ran(stdout: str) -> list[tuple[str, str]]:
     return [tuple(line.split("]", 1)[1].split()[:2]) for line in stdout.splitlines() if line.startswith("[ran")]
 
 
-def test_sigkill_inside_vq_then_inside_finetune_resumes_to_identical_weights(tmp_path: Path):
+def test_sigkill_inside_vq_lme_and_finetune_resumes_to_identical_weights(tmp_path: Path):
+    """Three kills, each followed by a rerun that resumes; the end matches a run never killed."""
     killed, fresh = tmp_path / "killed", tmp_path / "fresh"
-    vq_at = _kill_at(_start("train", *SMOKE, *LONG, f"paths.root={killed}"), killed, "vq", 10)
-    second = _start("train", *SMOKE, *LONG, f"paths.root={killed}")
-    finetune_at = _kill_at(second, killed, "finetune", 60)
-    assert 10 <= vq_at < 40 and 60 <= finetune_at < 200
+    previous = None
+    for stage, step, last in (("vq", 10, 40), ("lme", 10, 40), ("finetune", 60, 200)):
+        at, stderr = _kill_at(_start("train", *SMOKE, *LONG, f"paths.root={killed}"), killed, stage, step)
+        assert step <= at < last
+        if previous:  # this process first resumed the stage the previous one was killed in
+            assert f"[{previous[0]}] resuming from checkpoint at step {previous[1]}" in stderr
+        previous = (stage, at)
+    finetune_at = previous[1]
     resumed = run_cli("train", *SMOKE, *LONG, f"paths.root={killed}", timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert f"[finetune] resuming from checkpoint at step {finetune_at}" in resumed.stderr
@@ -128,3 +141,19 @@ def test_wandb_failing_at_init_leaves_the_stage_finished_with_one_warning(tmp_pa
     assert info["status"] == "finished" and info["wandb_error"].startswith("at init")
     assert (run_dir / "summary.json").is_file() and (run_dir / "config.yaml").is_file()
     assert next((tmp_path / "artifacts" / "data").glob(f"*/{MANIFEST}")).is_file()
+
+
+def test_disk_full_during_a_checkpoint_is_one_line_and_the_rerun_finishes(tmp_path: Path):
+    root = f"paths.root={tmp_path}"
+    assert run_cli("data", "generate", "preset=smoke", "tracker=none", root).returncode == 0  # it fits
+    full = subprocess.run([sys.executable, "-m", "cowvla.cli", "train", *SMOKE, root], cwd=REPO, text=True,
+                          capture_output=True, timeout=300, preexec_fn=_file_size_limit(2_000_000),
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})  # vq's first checkpoint is ~3 MB
+    errors = [line for line in full.stderr.splitlines() if "error" in line.lower()]
+    assert full.returncode == 1 and "Traceback" not in full.stderr, full.stderr[-3000:]
+    assert len(errors) == 1 and "writing the step-2 checkpoint failed" in errors[0] and "File too large" in errors[0]
+    assert not list(tmp_path.rglob(".*.tmp-*")) and not list((tmp_path / "artifacts" / "vq").glob("*/" + MANIFEST))
+
+    rerun = run_cli("train", *SMOKE, root, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    assert main(["artifacts", "verify", root]) == 0

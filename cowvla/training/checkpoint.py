@@ -22,7 +22,7 @@ import torch
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
-from cowvla.errors import UserError
+from cowvla.errors import StorageError, UserError
 from cowvla.training.seed import rng_state, set_rng_state
 
 CHECKPOINT_NAME = "last.safetensors"
@@ -74,7 +74,12 @@ def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, sche
     header = json.dumps(_encode(state, tensors, "state"))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    save_file(tensors, tmp, metadata={STATE_KEY: header, "step": str(step)})
+    try:
+        save_file(tensors, tmp, metadata={STATE_KEY: header, "step": str(step)})
+    except (SafetensorError, OSError) as exc:  # disk full, quota, file-size limit
+        tmp.unlink(missing_ok=True)
+        raise StorageError(f"{path}: writing the step-{step} checkpoint failed ({str(exc).splitlines()[0]}); "
+                           "the previous checkpoint is intact; make room and rerun to resume") from None
     os.replace(tmp, path)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing as mp
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -10,9 +11,9 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from cowvla.errors import NonFiniteLossError
+from cowvla.errors import NonFiniteLossError, StorageError
 from cowvla.training.batches import BatchOrder
-from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
+from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step, save_checkpoint
 from cowvla.training.loop import train
 
 
@@ -104,3 +105,31 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path: Path):
     ckpt = tmp_path / "checkpoints" / CHECKPOINT_NAME
     assert checkpoint_step(ckpt) == 10
     assert all(torch.isfinite(v).all() for v in load_file(ckpt).values())
+
+
+def _checkpoint_under_size_limit(folder: Path, limit: int, queue) -> None:
+    """In a forked child whose files may not grow past ``limit`` bytes: a small, then a large checkpoint."""
+    import resource
+    import signal
+
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead of killing
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    small, large = torch.nn.Linear(4, 4), torch.nn.Linear(256, 256)
+    save_checkpoint(folder / CHECKPOINT_NAME, 1, {"model": small}, {}, {})
+    try:
+        save_checkpoint(folder / CHECKPOINT_NAME, 2, {"model": large}, {}, {})
+        queue.put("saved")
+    except StorageError as exc:
+        queue.put(str(exc))
+
+
+def test_a_checkpoint_write_that_runs_out_of_room_keeps_the_previous_one(tmp_path: Path):
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_checkpoint_under_size_limit, args=(tmp_path, 64_000, queue))
+    child.start()
+    message = queue.get(timeout=60)
+    child.join(timeout=60)
+    assert "\n" not in message and "writing the step-2 checkpoint failed" in message and "File too large" in message
+    assert checkpoint_step(tmp_path / CHECKPOINT_NAME) == 1  # the previous checkpoint, intact
+    assert sorted(p.name for p in tmp_path.iterdir()) == [CHECKPOINT_NAME]  # no temporary file left
