@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -45,19 +46,27 @@ def _start(*args: str) -> subprocess.Popen:
                             env={**os.environ, "OMP_NUM_THREADS": "1", "WANDB_SILENT": "true"})
 
 
-def _kill_at(proc: subprocess.Popen, root: Path, stage: str, step: int, timeout: float = 240) -> tuple[int, str]:
-    """SIGKILL ``proc`` once ``stage``'s checkpoint reaches ``step``; returns that checkpoint's step and the stderr."""
+def _kill_when(proc: subprocess.Popen, reached: Callable[[], int | None], what: str,
+               timeout: float = 240) -> tuple[int, str]:
+    """SIGKILL ``proc`` as soon as ``reached()`` gives a value; returns it and the process's stderr."""
     deadline = time.time() + timeout
-    pattern = f"artifacts/{stage}/.work-*/checkpoints/{CHECKPOINT_NAME}"
     while time.time() < deadline:
-        assert proc.poll() is None, f"finished before the kill: {proc.communicate()[1][-3000:]}"
-        found = list(root.glob(pattern))
-        if found and checkpoint_step(found[0]) >= step:
+        assert proc.poll() is None, f"finished before {what}: {proc.communicate()[1][-3000:]}"
+        value = reached()
+        if value is not None:
             proc.send_signal(signal.SIGKILL)
-            return checkpoint_step(found[0]), proc.communicate()[1]
+            return value, proc.communicate()[1]
         time.sleep(0.1)
     proc.kill()
-    raise AssertionError(f"no {stage} checkpoint at step {step} within {timeout}s")
+    raise AssertionError(f"no {what} within {timeout}s")
+
+
+def _checkpoint_at(root: Path, stage: str, step: int) -> Callable[[], int | None]:
+    """The step of ``stage``'s training checkpoint once it is at least ``step``."""
+    def reached() -> int | None:
+        found = list(root.glob(f"artifacts/{stage}/.work-*/checkpoints/{CHECKPOINT_NAME}"))
+        return checkpoint_step(found[0]) if found and checkpoint_step(found[0]) >= step else None
+    return reached
 
 
 def _model_digests(root: Path) -> dict[str, str]:
@@ -70,35 +79,46 @@ def _ran(stdout: str) -> list[tuple[str, str]]:
     return [tuple(line.split("]", 1)[1].split()[:2]) for line in stdout.splitlines() if line.startswith("[ran")]
 
 
-def test_sigkill_inside_vq_lme_and_finetune_resumes_to_identical_weights(tmp_path: Path):
-    """Three kills, each followed by a rerun that resumes; the end matches a run never killed."""
+def test_sigkill_inside_vq_lme_finetune_and_eval_resumes_to_identical_results(tmp_path: Path):
+    """Four kills, each followed by a rerun that resumes; the end matches a run never killed."""
     killed, fresh = tmp_path / "killed", tmp_path / "fresh"
     previous = None
     for stage, step, last in (("vq", 10, 40), ("lme", 10, 40), ("finetune", 60, 200)):
-        at, stderr = _kill_at(_start("train", *SMOKE, *LONG, f"paths.root={killed}"), killed, stage, step)
+        proc = _start("train", *SMOKE, *LONG, f"paths.root={killed}")
+        at, stderr = _kill_when(proc, _checkpoint_at(killed, stage, step), f"a {stage} checkpoint at step {step}")
         assert step <= at < last
         if previous:  # this process first resumed the stage the previous one was killed in
             assert f"[{previous[0]}] resuming from checkpoint at step {previous[1]}" in stderr
         previous = (stage, at)
-    finetune_at = previous[1]
+    proc = _start("train", *SMOKE, *LONG, f"paths.root={killed}")
+    _, stderr = _kill_when(proc, lambda: 0 if list(killed.glob("artifacts/eval/.work-*")) else None,
+                           "an evaluation in progress")
+    assert f"[finetune] resuming from checkpoint at step {previous[1]}" in stderr
+
     resumed = run_cli("train", *SMOKE, *LONG, f"paths.root={killed}", timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
-    assert f"[finetune] resuming from checkpoint at step {finetune_at}" in resumed.stderr
-    assert [stage for stage, _ in _ran(resumed.stdout)][0] == "finetune"  # vq .. latents were kept
+    assert _ran(resumed.stdout)[0][0] == "eval"  # everything up to finetune was kept; eval starts over
 
     uninterrupted = run_cli("train", *SMOKE, *LONG, f"paths.root={fresh}", timeout=300)
     assert uninterrupted.returncode == 0, uninterrupted.stderr[-3000:]
     assert _model_digests(killed) == _model_digests(fresh)
+    eval_key = _ran(uninterrupted.stdout)[[s for s, _ in _ran(uninterrupted.stdout)].index("eval")][1]
+    summaries = [json.loads((root / "artifacts" / "eval" / eval_key / "summary.json").read_text())["suites"]
+                 for root in (killed, fresh)]
+    assert summaries[0] == summaries[1]
     assert not list(killed.glob("artifacts/*/.work-*"))  # no half-built artifact left behind
 
 
-def test_two_trains_at_once_on_one_root_build_each_artifact_once(tmp_path: Path):
-    procs = [_start("train", *SMOKE, f"paths.root={tmp_path}") for _ in range(2)]
-    outs = [p.communicate(timeout=400) for p in procs]
-    assert [p.returncode for p in procs] == [0, 0], [err[-2000:] for _, err in outs]
-    built = _ran(outs[0][0]) + _ran(outs[1][0])
-    assert len(built) == len(set(built))  # no artifact built by both
+def test_trains_at_once_on_one_root_build_each_artifact_once(tmp_path: Path):
+    """Two trains of the same variant and one of another that shares data, vq and fast, all at once."""
+    other = ["+ablation=wo_la", *SMOKE[1:]]
+    procs = [_start("train", *variant, f"paths.root={tmp_path}") for variant in (SMOKE, SMOKE, other)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0, 0], [err[-2000:] for _, err in outs]
+    built = [run for out, _ in outs for run in _ran(out)]
+    assert len(built) == len(set(built))  # no artifact built twice
     assert {s for s, _ in built} >= {"data", "vq", "lme", "pretrain", "finetune", "eval"}
+    assert len({k for s, k in built if s == "finetune"}) == 2 and len({k for s, k in built if s == "vq"}) == 1
     runs = [json.loads(p.read_text()) for p in (tmp_path / "runs").glob("*/run.json")]
     assert len(runs) == len(built) and all(r["status"] == "finished" for r in runs)
     verify = run_cli("artifacts", "verify", f"paths.root={tmp_path}")
