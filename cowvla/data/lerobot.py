@@ -547,11 +547,19 @@ def _image_key(features: dict, image_key: str | None, info_path: Path) -> str:
     return image_key
 
 
+def _read_parquet(path: Path, expected: str) -> pd.DataFrame:
+    """A whole parquet table; a DatasetError naming the file when it is truncated or not parquet."""
+    try:
+        return pd.read_parquet(path)
+    except (pa.ArrowInvalid, OSError) as err:
+        raise DatasetError(f"{path}: not a readable parquet file ({str(err).splitlines()[0]}), expected {expected}") from None
+
+
 def _load_tasks(root: Path) -> list[str]:
     path = root / TASKS_PATH
     if not path.is_file():
         raise DatasetError(f"{path}: missing, expected a parquet table of task strings and task_index")
-    table = pd.read_parquet(path)
+    table = _read_parquet(path, "a parquet table of task strings and task_index")
     if "task" in table.columns:
         table = table.set_index("task")
     if "task_index" not in table.columns:
@@ -569,7 +577,7 @@ def _load_episodes(root: Path, video_keys: list[str], total_episodes: int) -> pd
     required = list(EPISODE_COLUMNS) + [f"videos/{key}/{column}" for key in video_keys for column in VIDEO_COLUMNS]
     tables = []
     for path in paths:
-        table = pd.read_parquet(path)
+        table = _read_parquet(path, "a parquet table of episodes")
         missing = [column for column in required if column not in table.columns]
         if missing:
             raise DatasetError(f"{path}: missing columns {missing}, expected {required}")

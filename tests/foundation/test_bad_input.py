@@ -14,8 +14,10 @@ from pathlib import Path
 import pytest
 
 from cowvla.cli import main
+from cowvla.data.lerobot import write_dataset
 from cowvla.paths import sweeps_dir
 from tests.conftest import REPO
+from tests.data.conftest import synthetic_episode
 
 # A broken sweep file per name, for rows that point COWVLA_SWEEPS_DIR at them.
 BAD_SWEEPS = {
@@ -44,6 +46,14 @@ def _lerobot_without_info(folder: Path) -> Path:
 def _lerobot_with_garbled_info(folder: Path) -> Path:
     (folder / "meta").mkdir(parents=True)
     (folder / "meta" / "info.json").write_text("{codebase_version: v3.0")
+    return folder
+
+
+def _lerobot_truncated(folder: Path, part: str) -> Path:
+    """A real two-episode LeRobot dataset whose ``part`` parquet file was cut in half (a half-finished copy)."""
+    write_dataset(folder, [synthetic_episode(i, 5) for i in range(2)], fps=10, progress=False)
+    path = next(folder.glob(f"{part}/**/*.parquet" if part != "meta" else "meta/tasks.parquet"))
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     return folder
 
 
@@ -92,6 +102,12 @@ CATALOGUE = [
     ("dataset-missing", ["data", "info", "{input}"], "dataset directory does not exist", lambda d: d / "no_such_dataset"),
     ("lerobot-without-info", ["data", "info", "{input}"], "meta/info.json", lambda d: _lerobot_without_info(d / "ds")),
     ("lerobot-garbled-info", ["data", "info", "{input}"], "meta/info.json", lambda d: _lerobot_with_garbled_info(d / "ds")),
+    ("lerobot-truncated-tasks", ["data", "info", "{input}"], "meta/tasks.parquet: not a readable parquet file",
+     lambda d: _lerobot_truncated(d / "ds", "meta")),
+    ("lerobot-truncated-episodes", ["data", "info", "{input}"], "file-000.parquet: not a readable parquet file",
+     lambda d: _lerobot_truncated(d / "ds", "meta/episodes")),
+    ("lerobot-truncated-data", ["data", "info", "{input}"], "data/chunk-000/file-000.parquet: not a readable parquet file",
+     lambda d: _lerobot_truncated(d / "ds", "data")),
     ("optuna-unknown-param-type", ["sweep", "bad_space", "-m"], "optuna.params.finetune.lambda1: type 'gaussian', expected one of float, int, categorical", None),
     ("optuna-empty-range", ["sweep", "bad_range", "-m"], "optuna.params.finetune.lambda1: low=1.0, high=0.0; expected", None),
     ("optuna-missing-key", ["sweep", "no_objective", "-m"], "optuna.objective is missing; expected", None),
