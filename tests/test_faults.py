@@ -156,6 +156,7 @@ def test_wandb_failing_at_init_leaves_the_stage_finished_with_one_warning(tmp_pa
     assert done.returncode == 0, done.stderr[-2000:]
     warnings = [line for line in done.stderr.splitlines() if "W&B" in line]
     assert len(warnings) == 1 and warnings[0].startswith("warning: W&B failed at init")
+    assert "Traceback" not in done.stderr and "Exception" not in done.stderr, done.stderr[-3000:]
     run_dir = next((tmp_path / "runs").glob("*-data-*"))
     info = json.loads((run_dir / "run.json").read_text())
     assert info["status"] == "finished" and info["wandb_error"].startswith("at init")
@@ -177,3 +178,31 @@ def test_disk_full_during_a_checkpoint_is_one_line_and_the_rerun_finishes(tmp_pa
     rerun = run_cli("train", *SMOKE, root, timeout=300)
     assert rerun.returncode == 0, rerun.stderr[-3000:]
     assert main(["artifacts", "verify", root]) == 0
+
+
+def test_wandb_dying_mid_run_leaves_the_stage_finished_with_one_warning(tmp_path: Path):
+    proc = _start("data", "generate", "preset=smoke", f"paths.root={tmp_path}", "tracker=wandb_offline")
+
+    def wandb_core_killed() -> int | None:
+        """SIGKILL the W&B service process once the run has started (run.json has its W&B id)."""
+        started = [p for p in tmp_path.glob("runs/*/run.json") if "wandb_id" in json.loads(p.read_text())]
+        pids = subprocess.run(["pgrep", "-P", str(proc.pid), "-f", "wandb-core"], capture_output=True,
+                              text=True).stdout.split() if started else []
+        for pid in pids:
+            os.kill(int(pid), signal.SIGKILL)
+        return int(pids[0]) if pids else None
+
+    deadline = time.time() + 120
+    while wandb_core_killed() is None and time.time() < deadline:
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        time.sleep(0.05)
+    _, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr[-3000:]
+    warnings = [line for line in stderr.splitlines() if line.startswith("warning: W&B")]
+    assert len(warnings) == 1 and warnings[0].startswith("warning: W&B failed mid-run"), stderr[-3000:]
+    assert "Traceback" not in stderr and "Exception" not in stderr, stderr[-3000:]
+    run_dir = next((tmp_path / "runs").glob("*-data-*"))
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["status"] == "finished" and info["wandb_error"].startswith("mid-run")
+    assert (run_dir / "summary.json").is_file()
+    assert next((tmp_path / "artifacts" / "data").glob(f"*/{MANIFEST}")).is_file()

@@ -93,6 +93,7 @@ class TrackedRun:
         except Exception as exc:  # any W&B failure: the local files are the record
             self.wandb = None
             self.info["wandb_error"] = _wandb_warning(exc, "mid-run", self.dir)
+            _release_wandb()
 
     def __enter__(self) -> "TrackedRun":
         return self
@@ -146,6 +147,16 @@ def _wandb_warning(exc: BaseException, when: str, run_dir: Path) -> str:
     return f"{when}: {reason}"
 
 
+def _release_wandb() -> None:
+    """Let go of a broken W&B service now, so that its exit hook prints no traceback later."""
+    import wandb
+
+    try:
+        wandb.teardown()
+    except Exception:  # the service is already gone: tearing down fails the same way, and that is fine
+        pass
+
+
 def _start_wandb(cfg: DictConfig, run_dir: Path, info: dict, group: str, stage: str, tags: list[str]) -> Any | None:
     import wandb
 
@@ -166,6 +177,7 @@ def _start_wandb(cfg: DictConfig, run_dir: Path, info: dict, group: str, stage: 
     except Exception as exc:  # any W&B failure: the local files are the record
         info["wandb_error"] = _wandb_warning(exc, "at init", run_dir)
         write_json_atomic(run_dir / "run.json", info)
+        _release_wandb()
         return None
     info["wandb_id"] = wandb_run.id
     write_json_atomic(run_dir / "run.json", info)
