@@ -2,12 +2,14 @@
 
 The key hashes exactly what changes a stage's output: its config slice and its inputs' keys.
 A built artifact holds ``manifest.json`` (stage, key, config slice, inputs, files with
-sha256 checksums and sizes, metrics). Reusing an artifact checks it first (:meth:`Artifact.problems`):
-the manifest parses and every listed file is there with its recorded size; ``full`` also
-compares checksums. A damaged artifact is never handed out as if it were intact. It is built in ``<stage>/.work-<key>`` and renamed into place
-only when complete, under an exclusive file lock, so two processes never build it twice and
-nothing half-written is ever taken for an artifact. The work directory survives a crash:
+sha256 checksums and sizes, metrics). It is built in ``<stage>/.work-<key>`` and renamed into
+place only when complete, under an exclusive file lock, so two processes never build it twice
+and nothing half-written is ever taken for an artifact. The work directory survives a crash:
 training checkpoints inside it let a rerun resume.
+
+Reusing an artifact checks it first (:meth:`Artifact.problems`): the manifest parses and every
+listed file is there with its recorded size; ``full`` also compares checksums. A damaged
+artifact is never handed out as if it were intact.
 """
 
 from __future__ import annotations
@@ -127,13 +129,13 @@ class Artifact:
         if not manifest.is_file():
             raise UserError(f"{key_name}={path}: not an artifact (no {MANIFEST}); "
                             f"expected a {stage} artifact folder like artifacts/{stage}/<key>")
-        found = json.loads(manifest.read_text()).get("stage")
-        if found != stage:
-            raise UserError(f"{key_name}={path}: a {found!r} artifact; expected a {stage} artifact")
         artifact = cls(stage, path.name, path)
         damage = artifact.problems()
         if damage:
             raise UserError(f"{key_name}={path}: damaged artifact: {damage[0]}")
+        found = artifact.manifest.get("stage")
+        if found != stage:
+            raise UserError(f"{key_name}={path}: a {found!r} artifact; expected a {stage} artifact")
         return artifact
 
 

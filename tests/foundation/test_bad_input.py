@@ -38,6 +38,13 @@ def _artifact(folder: Path, stage: str, files: dict[str, str] | None = None) -> 
     return folder
 
 
+def _garbled_manifest(folder: Path) -> Path:
+    """An artifact folder whose manifest was cut short (a half-finished copy)."""
+    folder.mkdir(parents=True)
+    (folder / "manifest.json").write_text('{"stage": "finetune", "fil')
+    return folder
+
+
 def _lerobot_without_info(folder: Path) -> Path:
     (folder / "data").mkdir(parents=True)
     return folder
@@ -99,6 +106,8 @@ CATALOGUE = [
      lambda d: _artifact(d / "vq_artifact", "vq")),
     ("checkpoint-damaged", ["eval", "checkpoint={input}"], "damaged artifact: ",
      lambda d: _artifact(d / "ft_artifact", "finetune", {"model/model.safetensors": "0" * 64})),
+    ("checkpoint-garbled-manifest", ["eval", "checkpoint={input}"], "manifest.json: unreadable (JSONDecodeError",
+     lambda d: _garbled_manifest(d / "ft_artifact")),
     ("dataset-missing", ["data", "info", "{input}"], "dataset directory does not exist", lambda d: d / "no_such_dataset"),
     ("lerobot-without-info", ["data", "info", "{input}"], "meta/info.json", lambda d: _lerobot_without_info(d / "ds")),
     ("lerobot-garbled-info", ["data", "info", "{input}"], "meta/info.json", lambda d: _lerobot_with_garbled_info(d / "ds")),
