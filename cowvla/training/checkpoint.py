@@ -30,13 +30,15 @@ STATE_KEY = "cowvla_checkpoint"  # the header metadata entry holding the JSON st
 
 
 def _encode(value: Any, tensors: dict[str, torch.Tensor], where: str) -> Any:
-    """``value`` as JSON, its tensors and arrays moved into ``tensors`` under path-like names."""
+    """``value`` as JSON, its tensors and arrays moved into ``tensors`` (named ``<n>:<path>``, unique by n)."""
     if isinstance(value, torch.Tensor):
-        tensors[where] = value.detach().cpu().contiguous().clone()  # clone: tied weights share storage
-        return {"__tensor__": where}
+        name = f"{len(tensors)}:{where}"
+        tensors[name] = value.detach().cpu().contiguous().clone()  # clone: tied weights share storage
+        return {"__tensor__": name}
     if isinstance(value, np.ndarray):
-        tensors[where] = torch.from_numpy(value.copy())
-        return {"__ndarray__": where}
+        name = f"{len(tensors)}:{where}"
+        tensors[name] = torch.from_numpy(value.copy())
+        return {"__ndarray__": name}
     if isinstance(value, dict):  # keys kept with their type: optimizer state is keyed by int
         return {"__dict__": [[k, _encode(v, tensors, f"{where}.{k}")] for k, v in value.items()]}
     if isinstance(value, tuple):
