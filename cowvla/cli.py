@@ -70,7 +70,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         if exc.errno not in OUT_OF_ROOM:
             raise
-        print(f"cowvla {name}: error: {exc.filename}: {exc.strerror}; no artifact was half-written; "
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"cowvla {name}: error: {where}{exc.strerror or exc}; no artifact was half-written; "
               "make room and rerun (finished stages and checkpoints are reused)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

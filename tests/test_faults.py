@@ -164,15 +164,24 @@ def test_wandb_failing_at_init_leaves_the_stage_finished_with_one_warning(tmp_pa
     assert next((tmp_path / "artifacts" / "data").glob(f"*/{MANIFEST}")).is_file()
 
 
-def test_disk_full_during_a_checkpoint_is_one_line_and_the_rerun_finishes(tmp_path: Path):
-    root = f"paths.root={tmp_path}"
-    assert run_cli("data", "generate", "preset=smoke", "tracker=none", root).returncode == 0  # it fits
-    full = subprocess.run([sys.executable, "-m", "cowvla.cli", "train", *SMOKE, root], cwd=REPO, text=True,
-                          capture_output=True, timeout=300, preexec_fn=_file_size_limit(2_000_000),
-                          env={**os.environ, "OMP_NUM_THREADS": "1"})  # vq's first checkpoint is ~3 MB
+def _under_size_limit(limit: int, *args: str) -> str:
+    """Run ``cowvla ARGS`` with files limited to ``limit`` bytes; check it failed in one line and return that line."""
+    full = subprocess.run([sys.executable, "-m", "cowvla.cli", *args], cwd=REPO, text=True, capture_output=True,
+                          timeout=300, preexec_fn=_file_size_limit(limit), env={**os.environ, "OMP_NUM_THREADS": "1"})
     errors = [line for line in full.stderr.splitlines() if "error" in line.lower()]
-    assert full.returncode == 1 and "Traceback" not in full.stderr, full.stderr[-3000:]
-    assert len(errors) == 1 and "writing the step-2 checkpoint failed" in errors[0] and "File too large" in errors[0]
+    assert full.returncode == 1 and "Traceback" not in full.stderr and len(errors) == 1, full.stderr[-3000:]
+    return errors[0]
+
+
+def test_disk_full_during_a_dataset_or_checkpoint_is_one_line_and_the_rerun_finishes(tmp_path: Path):
+    root = f"paths.root={tmp_path}"
+    error = _under_size_limit(1_000_000, "data", "generate", "preset=smoke", "tracker=none", root)  # parquet ~3 MB
+    assert error.startswith("cowvla data: error:") and "File too large" in error and "make room and rerun" in error
+    assert not list((tmp_path / "artifacts" / "data").glob("*/" + MANIFEST))
+    assert run_cli("data", "generate", "preset=smoke", "tracker=none", root).returncode == 0  # over the leftovers
+
+    error = _under_size_limit(2_000_000, "train", *SMOKE, root)  # vq's first checkpoint is ~3 MB
+    assert "writing the step-2 checkpoint failed" in error and "File too large" in error
     assert not list(tmp_path.rglob(".*.tmp-*")) and not list((tmp_path / "artifacts" / "vq").glob("*/" + MANIFEST))
 
     rerun = run_cli("train", *SMOKE, root, timeout=300)

@@ -10,6 +10,7 @@ adaptation, Table 5). Also trains the instruction tokenizer on the splits' instr
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -46,6 +47,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     generic = generic_videos(bench.generic_videos, bench.generic_frames, bench.image_size, seed=split_seed(bench.seed, "generic"))
     metrics = {}
     for name, episodes in zip(SPLITS, (video, demos, generic)):
+        shutil.rmtree(out / name, ignore_errors=True)  # what a killed or disk-full earlier attempt left
         write_dataset(out / name, episodes, fps=bench.fps)
         metrics[f"{name}/episodes"] = len(episodes)
         metrics[f"{name}/frames"] = sum(e.length for e in episodes)
