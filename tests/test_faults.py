@@ -1,4 +1,4 @@
-"""Fault injection through real ``cowvla`` subprocesses: kills, two commands at once, a full disk, damage, W&B down.
+"""Fault injection through real ``cowvla`` subprocesses: kills, commands at once, a full disk, damage, W&B down.
 
 Slow tier (``-m slow``), on the smoke preset with a few more steps where a kill must land
 inside a stage. Each test states the fault, checks what happened and that nothing was lost.
@@ -215,3 +215,35 @@ def test_wandb_dying_mid_run_leaves_the_stage_finished_with_one_warning(tmp_path
     assert info["status"] == "finished" and info["wandb_error"].startswith("mid-run")
     assert (run_dir / "summary.json").is_file()
     assert next((tmp_path / "artifacts" / "data").glob(f"*/{MANIFEST}")).is_file()
+
+
+KILLED_STUDY = """
+base: ["+ablation=wo_la"]
+optuna:
+  study_name: killed
+  direction: maximize
+  objective: success/average
+  n_trials: 2
+  params:
+    finetune.lambda1: {type: float, low: 0.0, high: 1.0}
+rows: [finetune.lambda1]
+"""
+
+
+def test_optuna_study_killed_mid_trial_resumes_with_that_trial_marked_failed(tmp_path: Path):
+    import optuna
+
+    (tmp_path / "defs").mkdir()
+    (tmp_path / "defs" / "killed.yaml").write_text(KILLED_STUDY)
+    args = ["sweep", "killed", "-m", *SMOKE[1:], f"paths.root={tmp_path / 'root'}"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "COWVLA_SWEEPS_DIR": str(tmp_path / "defs")}
+    proc = subprocess.Popen([sys.executable, "-m", "cowvla.cli", *args], cwd=REPO, text=True, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    _kill_when(proc, lambda: 0 if list((tmp_path / "root").glob(f"artifacts/vq/*/{MANIFEST}")) else None,
+               "the first trial's vq artifact")  # the trial is still running: data and vq done, the rest not
+
+    rerun = run_cli(*args, env={"COWVLA_SWEEPS_DIR": str(tmp_path / "defs")}, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    study = optuna.load_study(study_name="killed", storage=f"sqlite:///{tmp_path / 'root/sweeps/killed/optuna.db'}")
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL, optuna.trial.TrialState.COMPLETE]
+    assert len(list((tmp_path / "root").glob(f"artifacts/vq/*/{MANIFEST}"))) == 1  # the killed trial's work was kept

@@ -94,6 +94,10 @@ class OptunaSweeper(Sweeper):
             study_name=self.study_name, storage=make_storage(self.storage), direction=self.direction,
             sampler=optuna.samplers.TPESampler(seed=self.seed), load_if_exists=True,
         )
+        # A trial still running when the study resumes was cut short with its sweep (one sweep
+        # drives a study at a time): it is marked failed, so it is counted and not lost.
+        for stale in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+            study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
         while finished_trials(study) < self.n_trials:
             trial = study.ask()
             overrides = [f"{name}={suggest(trial, name, spec)}" for name, spec in self.params.items()]
