@@ -1,20 +1,27 @@
-"""``cowvla runs``: the local run registry as a table (pandas), filterable; ``runs show RUN``: one run's record.
+"""``cowvla runs``: the local run registry as a table (pandas), filterable; ``show`` and ``rerun`` one run.
 
 ``cowvla runs show RUN`` prints what reproduces the run, from its ``run.json``: the code version,
-the seeds, the input artifacts' keys, the library versions and the resolved config. ``RUN`` is
-a run id or any part of one that matches a single run.
+the seeds, the input artifacts' keys, the library versions and the resolved config.
+``cowvla runs rerun RUN [OVERRIDES]`` runs the pipeline again from that recorded config (up to
+the run's stage, reusing what is cached; ``stages.force=[STAGE]`` builds it again), with
+``paths.*`` and any override given taken from the command line. ``RUN`` is a run id or any
+part of one that matches a single run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from cowvla.config.compose import compose
 from cowvla.errors import UserError
+from cowvla.stages.pipeline import plan_keys, run_pipeline
+from cowvla.stages.registry import STAGE_NAMES, STAGES
+from cowvla.tracking.provenance import code_version
 from cowvla.tracking.registry import filter_runs, format_runs, load_runs
 
 FORMATS = ("table", "csv", "md", "json")
@@ -23,19 +30,21 @@ FORMATS = ("table", "csv", "md", "json")
 def usage() -> str:
     return (
         "usage: cowvla runs [--group G] [--ablation A] [--stage S] [--format table|csv|md|json] [OVERRIDES ...]\n"
-        "       cowvla runs show RUN [OVERRIDES ...]\n\n"
+        "       cowvla runs show RUN [OVERRIDES ...]\n"
+        "       cowvla runs rerun RUN [OVERRIDES ...]\n\n"
         "List local runs (one per executed stage) from paths.runs; `show` prints one run's record\n"
-        "(code version, seeds, input artifact keys, library versions, resolved config)."
+        "(code version, seeds, input artifact keys, library versions, resolved config); `rerun` runs\n"
+        "the pipeline again from that record, reusing what is cached (stages.force=[STAGE] rebuilds)."
     )
 
 
-def find_run(runs_root: Path, name: str) -> Path:
+def find_run(runs_root: Path, name: str, action: str = "show") -> Path:
     """The run directory whose id is ``name``, or the only one containing it."""
     matches = [p.parent for p in sorted(runs_root.glob("*/run.json")) if name == p.parent.name]
     matches = matches or [p.parent for p in sorted(runs_root.glob("*/run.json")) if name in p.parent.name]
     if len(matches) != 1:
         found = "no run" if not matches else f"{len(matches)} runs ({', '.join(m.name for m in matches[:3])}, ...)"
-        raise UserError(f"runs show {name}: {found} under {runs_root} match; expected a run id as `cowvla runs` lists it")
+        raise UserError(f"runs {action} {name}: {found} under {runs_root} match; expected a run id as `cowvla runs` lists it")
     return matches[0]
 
 
@@ -49,13 +58,40 @@ def show(info: dict) -> str:
     return "\n".join(lines)
 
 
+def rerun(info: dict, now: DictConfig, overrides: list[str]) -> None:
+    """Run the recorded config again up to the run's stage; ``paths`` and ``overrides`` from ``now``."""
+    nodes = [name for name, stage in STAGES.items() if stage.name == info["stage"]]
+    if not nodes:
+        raise UserError(f"runs rerun {info['run_id']}: a {info['stage']} run is not a pipeline stage; "
+                        f"expected a run of one of {', '.join(STAGE_NAMES)}")
+    cfg = OmegaConf.create(info["config"])
+    cfg.paths = now.paths
+    for item in overrides:
+        key = item.lstrip("+").split("=", 1)[0]
+        OmegaConf.update(cfg, key, OmegaConf.select(now, key), force_add=True)
+    keys = plan_keys(cfg, nodes[-1])
+    node = next((n for n in nodes if keys.get(n) == info["key"]), nodes[-1])
+    if keys.get(node) != info["key"]:
+        print(f"note: the {node} key is now {keys.get(node)}, recorded {info['key']}: this code version "
+              "builds it differently", file=sys.stderr)
+    recorded, current = info.get("code", {}), code_version()
+    if recorded.get("git_commit", recorded.get("package")) != current.get("git_commit", current.get("package")):
+        print(f"note: recorded with code {recorded}, rerunning with {current}", file=sys.stderr)
+    run_pipeline(cfg, target=node)
+
+
 def run(args: list[str]) -> int:
-    if args and args[0] == "show":
+    if args and args[0] in ("show", "rerun"):
+        action = args[0]
         if len(args) < 2 or "=" in args[1]:
-            raise UserError("runs show: expected a run id (cowvla runs show RUN [OVERRIDES ...])")
-        cfg = compose(args[2:])
-        run_dir = find_run(Path(cfg.paths.root) / cfg.paths.runs, args[1])
-        print(show(json.loads((run_dir / "run.json").read_text())))
+            raise UserError(f"runs {action}: expected a run id (cowvla runs {action} RUN [OVERRIDES ...])")
+        now = compose(args[2:])
+        run_dir = find_run(Path(now.paths.root) / now.paths.runs, args[1], action)
+        info = json.loads((run_dir / "run.json").read_text())
+        if action == "show":
+            print(show(info))
+        else:
+            rerun(info, now, args[2:])
         return 0
     parser = argparse.ArgumentParser(prog="cowvla runs", add_help=False)
     parser.add_argument("--group")

@@ -71,6 +71,7 @@ CATALOGUE = [
     ("runs-bad-format", ["runs", "--format", "xml"], "--format xml: expected one of table, csv, md, json", None),
     ("runs-unknown-flag", ["runs", "--colour"], "unknown option --colour; expected --group", None),
     ("runs-show-unknown-run", ["runs", "show", "no_such_run"], "runs show no_such_run: no run", None),
+    ("runs-rerun-unknown-run", ["runs", "rerun", "no_such_run"], "runs rerun no_such_run: no run", None),
     ("bench-unknown", ["bench", "gpu"], "bench: expected one of", None),
     ("data-no-action", ["data"], "data: expected one of generate, info", None),
     ("artifacts-no-action", ["artifacts"], "artifacts: expected one of verify", None),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 import torch
 
 from cowvla.cli import main
@@ -50,3 +51,18 @@ def test_wandb_failing_at_init_warns_once_and_keeps_the_local_run(tmp_path: Path
     assert info["status"] == "finished" and info["wandb_error"].startswith("at init:") and "wandb_id" not in info
     assert json.loads((run.dir / "summary.json").read_text()) == {"psnr": 30.0}
     assert json.loads((run.dir / "metrics.jsonl").read_text())["loss"] == 1.0
+
+
+@pytest.mark.slow
+def test_runs_rerun_reuses_then_rebuilds_an_identical_artifact_from_the_record(tmp_path: Path, capsys):
+    root = f"paths.root={tmp_path}"
+    assert main(["data", "generate", "preset=smoke", "tracker=none", root]) == 0
+    run_id = next((tmp_path / "runs").glob("*-data-*")).name
+    manifest = next((tmp_path / "artifacts" / "data").glob("*/manifest.json"))
+    files = json.loads(manifest.read_text())["files"]
+    capsys.readouterr()
+    assert main(["runs", "rerun", run_id, root]) == 0
+    assert "[reused] data" in capsys.readouterr().out
+    assert main(["runs", "rerun", run_id, root, "stages.force=[data]"]) == 0
+    assert "[ran   ] data" in capsys.readouterr().out
+    assert json.loads(manifest.read_text())["files"] == files  # rebuilt from the record, bit for bit
