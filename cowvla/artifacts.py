@@ -226,10 +226,13 @@ class ArtifactStore:
             return Artifact(stage, key, final), True
 
     def artifacts(self, stage: str | None = None) -> list[Artifact]:
-        """Every finished artifact folder (one with a manifest file), of one stage or all, sorted."""
+        """Every artifact folder, of one stage or all, sorted; builds in progress (``.work-*``) are not.
+
+        A folder that lost its manifest is listed too: :meth:`Artifact.problems` reports it.
+        """
         stage_dirs = [self.root / stage] if stage else sorted(p for p in self.root.glob("*") if p.is_dir())
         return [Artifact(d.name, p.name, p) for d in stage_dirs for p in sorted(d.glob("*"))
-                if p.is_dir() and not p.name.startswith(".") and (p / MANIFEST).exists()]
+                if p.is_dir() and not p.name.startswith(".")]
 
 
 SCRATCH_DIR = "checkpoints"  # resumable training state; dropped once the artifact is complete

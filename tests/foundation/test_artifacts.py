@@ -97,10 +97,12 @@ def test_damaged_artifact_is_rebuilt_with_one_warning_when_asked(tmp_path: Path)
     assert len(warnings) == 1 and "weights.bin: 2 bytes" in warnings[0] and "rebuilding" in warnings[0]
 
 
-def test_store_lists_finished_artifacts_only(tmp_path: Path):
+def test_store_lists_artifacts_not_builds_in_progress(tmp_path: Path):
     store, path, _ = _built(tmp_path)
     store.work_path("vq", "k2").mkdir()  # a build in progress is not an artifact
     assert [(a.stage, a.key) for a in store.artifacts()] == [("vq", "k1")] == [(a.stage, a.key) for a in store.artifacts("vq")]
+    (path / MANIFEST).unlink()  # a folder that lost its manifest is still listed, as damaged
+    assert [a.problems() for a in store.artifacts()] == [[f"{path / MANIFEST}: missing"]]
 
 
 def test_failed_build_leaves_no_artifact(tmp_path: Path):
