@@ -34,7 +34,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "analyze": ("analyze", "figures and tables from runs and artifacts"),
     "data": ("data", "generate or inspect the benchmark dataset"),
     "bench": ("bench", "speed and memory, measured side by side"),
-    "runs": ("runs", "list local runs"),
+    "runs": ("runs", "list local runs; show or rerun one"),
     "artifacts": ("artifacts", "verify built artifacts (checksums)"),
 }
 USAGE = f"usage: cowvla {{{','.join(COMMANDS)}}} [OVERRIDES ...] (cowvla SUBCOMMAND --help)"
