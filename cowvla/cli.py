@@ -9,19 +9,24 @@
     cowvla runs --format md                    # the local run registry
     cowvla dashboard lambda_grid               # W&B workspace + report definitions (JSON, or --save)
     cowvla report lambda_grid                  # one self-contained HTML page
+    cowvla artifacts verify                    # recompute every artifact's checksums
 
 Everything after the subcommand is Hydra overrides (``key=value``), except the few flags each
 subcommand documents. Each module has ``usage()`` (its ``--help``) and ``run(args) -> int``.
-Bad input (a `UserError`) ends with one line on stderr and exit code 2.
+Bad input (a `UserError`) ends with one line on stderr and exit code 2; a NaN loss or a write
+that failed for lack of room (disk full, quota, file-size limit) with one line and exit code 1.
 """
 
 from __future__ import annotations
 
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
 
-from cowvla.errors import NonFiniteLossError, UserError
+from cowvla.errors import NonFiniteLossError, StorageError, UserError
+
+OUT_OF_ROOM = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)  # a write that failed for lack of room
 
 # name -> (module in cowvla.commands, one-line summary for the top-level help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -31,7 +36,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "analyze": ("analyze", "figures and tables from runs and artifacts"),
     "data": ("data", "generate or inspect the benchmark dataset"),
     "bench": ("bench", "speed and memory, measured side by side"),
-    "runs": ("runs", "list local runs"),
+    "runs": ("runs", "list local runs; show or rerun one"),
+    "artifacts": ("artifacts", "verify built artifacts (checksums)"),
     "dashboard": ("dashboard", "W&B workspace and report definitions for a group"),
     "report": ("report", "a self-contained HTML report of a group"),
 }
@@ -62,8 +68,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UserError as exc:
         print(f"cowvla {name}: error: {exc}", file=sys.stderr)
         return 2
-    except NonFiniteLossError as exc:
+    except (NonFiniteLossError, StorageError) as exc:
         print(f"cowvla {name}: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        if exc.errno not in OUT_OF_ROOM:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"cowvla {name}: error: {where}{exc.strerror or exc}; no artifact was half-written; "
+              "make room and rerun (finished stages and checkpoints are reused)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"cowvla {name}: interrupted; rerun the same command to resume", file=sys.stderr)

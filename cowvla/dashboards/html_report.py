@@ -148,7 +148,8 @@ def run_details(group: GroupRuns) -> str:
     out = []
     for run, stage, code in zip(group.runs["run_id"], group.runs["stage"], group.runs.get("code", [None] * len(group.runs))):
         code = code if isinstance(code, dict) else {}
-        version = f"cowvla {code.get('version', '?')}, commit {code.get('commit') or 'unknown'}" + (" (dirty)" if code.get("dirty") else "")
+        version = (f"cowvla {code.get('package', '?')}, commit {code.get('git_commit') or 'unknown'}"
+                   + (" (dirty)" if code.get("git_dirty") else ""))
         out.append(f'<details class="run"><summary>{html.escape(run)} — {stage} — {html.escape(version)}</summary>'
                    f"<pre>{html.escape(OmegaConf.to_yaml(group.configs[run]))}</pre></details>")
     return "".join(out)
