@@ -78,7 +78,7 @@ CATALOGUE = [
     ("artifacts-unknown", ["artifacts", "verify", "vq/0123"], "artifacts verify vq/0123: no such artifact", None),
     ("sweep-no-name", ["sweep"], "sweep: name a sweep, one of", None),
     ("sweep-unknown", ["sweep", "lambda_gird", "-m"], "unknown sweep 'lambda_gird': expected one of", None),
-    ("sweep-unknown-flag", ["sweep", "lambda_grid", "--dry"], "unknown option --dry; expected -m, --plan or --only", None),
+    ("sweep-unknown-flag", ["sweep", "lambda_grid", "--dry"], "unknown option --dry; expected -m, --plan, --only or --dashboard", None),
     ("sweep-only-out-of-range", ["sweep", "lambda_grid", "--only", "99"], "the sweep has runs 0..", None),
     ("sweep-bad-launcher", ["sweep", "lambda_grid", "-m", "launcher=kubernetes"], "launcher=kubernetes: expected one of", None),
     ("analyze-unknown", ["analyze", "mood"], "unknown analysis 'mood': expected one of", None),
