@@ -89,3 +89,4 @@ model:
     # visual token of an observed frame (models/vla/visual_features.py). The paper preset reads ids only.
     visual_features: conv
     visual_feature_width: 32
+    visual_keypoints: 32     # with visual_features=keypoints

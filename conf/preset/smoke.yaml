@@ -102,3 +102,4 @@ model:
     image_size: ${benchmark.image_size}   # the frames the visual stem reads
     visual_features: conv
     visual_feature_width: 8
+    visual_keypoints: 4

@@ -13,20 +13,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from cowvla.models.keypoints import spatial_softmax
 from cowvla.models.reference.config import PixelBCConfig
 from cowvla.models.reference.instruction import InstructionEmbedding
 from cowvla.models.pretrained import Pretrained
-
-
-class SpatialSoftmax(nn.Module):
-    """``(B, C, H, W)`` → ``(B, 2C)``: per channel, the softmax-weighted mean ``x`` then ``y`` in [-1, 1]."""
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        B, C, H, W = x.shape
-        p = F.softmax(x.flatten(2), dim=-1).view(B, C, H, W)
-        xs = torch.linspace(-1, 1, W, device=x.device, dtype=x.dtype)
-        ys = torch.linspace(-1, 1, H, device=x.device, dtype=x.dtype)
-        return torch.cat([(p.sum(2) * xs).sum(-1), (p.sum(3) * ys).sum(-1)], dim=1)
 
 
 def _block(c_in: int, c_out: int, stride: int, groups: int) -> nn.Sequential:
@@ -55,7 +45,6 @@ class PixelBC(Pretrained, nn.Module):
         self.text = InstructionEmbedding(config.text_vocab, config.text_dim)
         self.film = nn.Linear(config.text_dim, 4 * w)
         self.keypoints = nn.Conv2d(2 * w, config.keypoints, 1)
-        self.spatial_softmax = SpatialSoftmax()
         self.head = nn.Sequential(
             nn.Linear(2 * config.keypoints + config.text_dim + 2 * w, config.hidden), nn.GELU(),
             nn.Linear(config.hidden, config.hidden), nn.GELU(),
@@ -72,7 +61,7 @@ class PixelBC(Pretrained, nn.Module):
         text = self.text(text_ids)
         gain, bias = self.film(text).chunk(2, dim=-1)
         h = h * (1 + gain[..., None, None]) + bias[..., None, None]
-        feats = torch.cat([self.spatial_softmax(self.keypoints(h)), text, h.mean((2, 3))], dim=1)
+        feats = torch.cat([spatial_softmax(self.keypoints(h)), text, h.mean((2, 3))], dim=1)
         return self.head(feats).view(B, self.config.chunk_len, self.config.action_dim)
 
     def augment(self, images: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

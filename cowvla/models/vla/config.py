@@ -28,7 +28,7 @@ from cowvla.tokenizers.vocab import VocabLayout
 LOSS_GROUPS = ("none", "visual_first", "visual_future", "action", "latent_action")
 ARCHS = ("llama", "qwen2")
 DTYPES = ("float32", "bfloat16", "float16", "auto")
-VISUAL_FEATURES = ("none", "conv")
+VISUAL_FEATURES = ("none", "conv", "keypoints")
 
 
 def loss_group_id(name: str) -> int:
@@ -123,8 +123,10 @@ class VLAConfig:
             tokenizer, needed when ``cell_embedding`` is on.
         visual_features: ``"none"`` (the paper: VQ ids only) or ``"conv"``: a convolutional
             stem adds a continuous feature of its cell to every visual token of an observed
-            image (see `visual_features.ConvStem`).
+            image (see `visual_features.ConvStem`); ``"keypoints"``: the same stem plus
+            spatial-softmax keypoints of the image added to each of its cells.
         visual_feature_width: channels of the stem's first convolution.
+        visual_keypoints: keypoints per image with ``visual_features="keypoints"``.
         image_size: input frame size, needed with ``visual_features="conv"``.
     """
 
@@ -141,6 +143,7 @@ class VLAConfig:
     image_tokens: int = 0
     visual_features: str = "none"
     visual_feature_width: int = 32
+    visual_keypoints: int = 32
     image_size: int = 0
 
     def __post_init__(self) -> None:

@@ -163,12 +163,14 @@ class VLADecoder(Pretrained, nn.Module):
             self.cell_embedding = nn.Embedding(config.image_tokens, hidden, dtype=dtype)
             nn.init.normal_(self.cell_embedding.weight, std=self.lm.config.initializer_range)
         self.visual_stem = None
-        if config.visual_features == "conv":
+        if config.visual_features != "none":
             grid = math.isqrt(config.image_tokens)
             if grid * grid != config.image_tokens or config.image_size < 1:
-                raise ValueError(f"visual_features=conv needs a square VQ grid and image_size >= 1, got "
+                raise ValueError(f"visual_features={config.visual_features} needs a square VQ grid and image_size >= 1, got "
                                  f"image_tokens={config.image_tokens}, image_size={config.image_size}")
-            self.visual_stem = ConvStem(config.image_size, grid, config.visual_feature_width, hidden).to(dtype)
+            keypoints = config.visual_keypoints if config.visual_features == "keypoints" else 0
+            self.visual_stem = ConvStem(config.image_size, grid, config.visual_feature_width, hidden,
+                                        keypoints=keypoints).to(dtype)
 
     # Building blocks (also used by `generation`) ------------------------------------------
     @property
