@@ -3,9 +3,13 @@
 # the paper; the yardsticks the decoder is measured against (cowvla/models/reference).
 rows: [state_bc, pixel_bc]   # reference policies `cowvla train` prints beside its own (built if missing); [] for none
 state_bc:
+  encoder: mlp     # mlp: the flat state vector; entities: a transformer over one token per entity slot
   hidden: 512
   depth: 3
   text_dim: 64
+  entity_dim: 128
+  entity_layers: 2
+  entity_heads: 4
   optim: {steps: 8000, batch_size: 256, lr: 1.0e-3, weight_decay: 1.0e-4, warmup_steps: 100, grad_clip: 1.0, ckpt_every: 1000, log_every: 50}
 pixel_bc:
   width: 32

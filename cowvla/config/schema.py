@@ -148,9 +148,13 @@ class EvalConf:
 
 @dataclass
 class StateBCConf:
+    encoder: str = MISSING  # mlp | entities
     hidden: int = MISSING
     depth: int = MISSING
     text_dim: int = MISSING
+    entity_dim: int = MISSING
+    entity_layers: int = MISSING
+    entity_heads: int = MISSING
     optim: OptimConf = field(default_factory=OptimConf)
 
 

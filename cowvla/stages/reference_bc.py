@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 
 from cowvla.data.frames import SplitFrames, to_tensor
 from cowvla.data.lerobot import ENV_STATE_KEY, LeRobotDataset
-from cowvla.envs.tabletop import ACTION_DIM
+from cowvla.envs.tabletop import ACTION_DIM, STATE_SEGMENTS
 from cowvla.errors import UserError
 from cowvla.models.reference import PixelBC, PixelBCConfig, StateBC, StateBCConfig
 from cowvla.models.reference.instruction import pad_text
@@ -94,6 +94,7 @@ def build_state_bc(ctx: StageContext, out: Path) -> dict:
     cfg = ctx.cfg.reference.state_bc
     model = StateBC(StateBCConfig(chunk_len=ctx.cfg.finetune.chunk_len, action_dim=ACTION_DIM,
                                   text_vocab=text.tokenizer.vocab_size, state_dim=states.shape[1],
+                                  segments=[[slots, width] for _, slots, width in STATE_SEGMENTS],
                                   **{k: v for k, v in plain(cfg).items() if k != "optim"}))
     return _fit(ctx, out, model, lambda idx: states[idx], text_ids, targets, cfg.optim, augment=False, desc="state_bc")
 

@@ -16,12 +16,12 @@ from cowvla.envs.tabletop.collect import collect_episodes
 from cowvla.envs.tabletop.env import Observation, TabletopVecEnv
 from cowvla.envs.tabletop.expert import ScriptedExpert
 from cowvla.envs.tabletop.generic import generic_videos
-from cowvla.envs.tabletop.state import STATE_DIM, privileged_state
+from cowvla.envs.tabletop.state import STATE_DIM, STATE_SEGMENTS, privileged_state
 from cowvla.envs.tabletop.tasks import SUITES, TaskSpec, all_tasks, eval_seeds, get_task, get_tasks, play_tasks, suite_tasks, validation_seeds
 from cowvla.envs.tabletop.world import ACTION_DIM
 
 __all__ = [
-    "ACTION_DIM", "STATE_DIM", "SUITES", "Observation", "ScriptedExpert", "TabletopVecEnv", "TaskSpec", "all_tasks",
+    "ACTION_DIM", "STATE_DIM", "STATE_SEGMENTS", "SUITES", "Observation", "ScriptedExpert", "TabletopVecEnv", "TaskSpec", "all_tasks",
     "collect_episodes", "eval_seeds", "generic_videos", "get_task", "get_tasks", "play_tasks", "privileged_state",
     "suite_tasks", "validation_seeds",
 ]

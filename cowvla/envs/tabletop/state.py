@@ -22,13 +22,16 @@ import numpy as np
 from cowvla.envs.tabletop.catalog import OBJECT_NAMES, RECEPTACLE_NAMES
 from cowvla.envs.tabletop.world import MAX_OBJECTS, MAX_RECEPTACLES, MAX_SUBGOALS, Goals, WorldState, goal_status
 
-STATE_DIM = (
-    2 + 1 + (MAX_OBJECTS + 1)
-    + MAX_OBJECTS * (2 + 2 + 1 + len(OBJECT_NAMES))
-    + MAX_RECEPTACLES * (2 + 2 + len(RECEPTACLE_NAMES))
-    + 2 + 2 + 1 + 1
-    + MAX_SUBGOALS
+# The same layout as entities, in order: (name, slots, values per slot). An object-wise
+# policy reads the vector as one token per slot (`StateBC` with ``encoder="entities"``).
+STATE_SEGMENTS = (
+    ("robot", 1, 2 + 1 + (MAX_OBJECTS + 1)),
+    ("object", MAX_OBJECTS, 2 + 2 + 1 + len(OBJECT_NAMES)),
+    ("receptacle", MAX_RECEPTACLES, 2 + 2 + len(RECEPTACLE_NAMES)),
+    ("button", 1, 2 + 2 + 1 + 1),
+    ("predicates", 1, MAX_SUBGOALS),
 )
+STATE_DIM = sum(slots * width for _, slots, width in STATE_SEGMENTS)
 
 
 def _one_hot(index: np.ndarray, size: int) -> np.ndarray:

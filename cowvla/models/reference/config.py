@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass
@@ -31,15 +31,38 @@ class _ChunkPolicyConfig:
 
 @dataclass
 class StateBCConfig(_ChunkPolicyConfig):
-    """`StateBC`: an MLP from the privileged state and the instruction to a chunk.
+    """`StateBC`: the privileged state and the instruction to a chunk.
 
     Parameters:
         state_dim: size of the privileged state vector.
-        depth: hidden layers of the MLP.
+        depth: hidden layers of the MLP head.
+        encoder: ``"mlp"`` (the flat vector into the MLP) or ``"entities"`` (one token per
+            entity slot, a transformer over them and the instruction, then the MLP head).
+        segments: the vector's layout as ``[slots, values per slot]`` pairs, in order (the
+            benchmark's, e.g. tabletop's ``STATE_SEGMENTS``); needed with ``"entities"``.
+        entity_dim: width of the entity transformer.
+        entity_layers: its layers.
+        entity_heads: its attention heads.
     """
 
     state_dim: int = 97
     depth: int = 3
+    encoder: str = "mlp"
+    segments: list[list[int]] = field(default_factory=list)
+    entity_dim: int = 128
+    entity_layers: int = 2
+    entity_heads: int = 4
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.encoder not in ("mlp", "entities"):
+            raise ValueError(f"StateBCConfig.encoder={self.encoder!r}: expected 'mlp' or 'entities'")
+        if self.encoder == "entities":
+            covered = sum(int(slots) * int(width) for slots, width in self.segments)
+            if covered != self.state_dim:
+                raise ValueError(f"StateBCConfig.segments cover {covered} values, state_dim is {self.state_dim}")
+            if self.entity_dim % self.entity_heads:
+                raise ValueError(f"StateBCConfig.entity_dim={self.entity_dim} is not a multiple of entity_heads={self.entity_heads}")
 
 
 @dataclass

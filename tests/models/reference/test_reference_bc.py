@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from cowvla.envs.tabletop import ACTION_DIM, STATE_DIM, collect_episodes, get_task
+from cowvla.envs.tabletop import ACTION_DIM, STATE_DIM, STATE_SEGMENTS, collect_episodes, get_task
 from cowvla.evaluation import evaluate
 from cowvla.models.reference import PixelBC, PixelBCConfig, StateBC, StateBCConfig
 from cowvla.models.reference.instruction import pad_text
@@ -59,12 +59,15 @@ def _success_from_demo_states(policy, task, episodes) -> float:
     return result.average()["success"]
 
 
-def test_state_bc_overfits_four_demos_to_success(demos):
+@pytest.mark.parametrize("encoder", ["mlp", "entities"])
+def test_state_bc_overfits_four_demos_to_success(demos, encoder):
     task, episodes, targets, text_ids = demos
     states = torch.from_numpy(np.concatenate([e.env_state for e in episodes]))
     assert states.shape[1] == STATE_DIM
     torch.manual_seed(0)
-    model = StateBC(StateBCConfig(chunk_len=CHUNK, action_dim=ACTION_DIM, text_vocab=64, state_dim=STATE_DIM, hidden=256))
+    model = StateBC(StateBCConfig(chunk_len=CHUNK, action_dim=ACTION_DIM, text_vocab=64, state_dim=STATE_DIM, hidden=256,
+                                  encoder=encoder, segments=[[slots, width] for _, slots, width in STATE_SEGMENTS],
+                                  entity_dim=64, entity_layers=1))
     untrained = _success_from_demo_states(StateBCPolicy(model, _text), task, episodes)
     _overfit(model.train(), states, text_ids, targets, steps=600, lr=2e-3)
     assert untrained == 0.0
@@ -86,6 +89,8 @@ def test_pixel_bc_overfits_four_demos_to_success(demos):
 
 @pytest.mark.parametrize("make", [
     lambda: StateBC(StateBCConfig(state_dim=STATE_DIM, hidden=32, depth=2)),
+    lambda: StateBC(StateBCConfig(state_dim=STATE_DIM, hidden=32, depth=2, encoder="entities", entity_dim=16,
+                                  entity_layers=1, segments=[[slots, width] for _, slots, width in STATE_SEGMENTS])),
     lambda: PixelBC(PixelBCConfig(image_size=32, width=8, keypoints=4, hidden=32, groups=2)),
 ])
 def test_reference_policies_save_and_load_themselves(make, tmp_path):
