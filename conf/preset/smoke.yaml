@@ -24,7 +24,7 @@ finetune:
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 eval: {episodes_per_task: 1, batch_size: 40, n_videos: 1}
 reference:
-  state_bc: {hidden: 32, depth: 2, text_dim: 16, optim: {steps: 4, batch_size: 16, warmup_steps: 1, ckpt_every: 2, log_every: 1}}
+  state_bc: {hidden: 32, depth: 2, text_dim: 16, entity_dim: 16, entity_layers: 1, optim: {steps: 4, batch_size: 16, warmup_steps: 1, ckpt_every: 2, log_every: 1}}
   pixel_bc: {width: 8, keypoints: 4, groups: 2, hidden: 32, text_dim: 16, optim: {steps: 4, batch_size: 8, warmup_steps: 1, ckpt_every: 2, log_every: 1}}
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:

@@ -3,7 +3,7 @@
 # the paper; the yardsticks the decoder is measured against (cowvla/models/reference).
 rows: [state_bc, pixel_bc]   # reference policies `cowvla train` prints beside its own (built if missing); [] for none
 state_bc:
-  encoder: mlp     # mlp: the flat state vector; entities: a transformer over one token per entity slot
+  encoder: entities   # a transformer over one token per entity slot (mlp: the flat vector into the MLP head)
   hidden: 512
   depth: 3
   text_dim: 64
