@@ -27,6 +27,9 @@ device: auto          # auto -> cuda when available (bf16 autocast), else cpu (f
 threads: 0
 stages:
   force: []           # stages to rebuild although their artifact exists, e.g. [finetune] or [latents]
+perf:                 # how fast, not what: never part of an artifact key (`cowvla bench train` shows each effect)
+  prefetch: false     # collate the next batch on a background thread while this one trains
+  attention: sdpa     # the decoder's attention: sdpa (torch's fused kernel) | eager (matmul + softmax)
 artifacts:
   verify: size        # checks before reusing an artifact: size (manifest + file sizes) | full (+ checksums)
   on_damage: error    # a damaged artifact: error (one line naming the file) | rebuild (warn, rebuild it)

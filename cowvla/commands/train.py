@@ -11,6 +11,7 @@ and the whole comparison is written to ``<paths.root>/summaries/<experiment>/<ab
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -19,6 +20,7 @@ from cowvla.artifacts import write_json_atomic
 from cowvla.config.compose import compose
 from cowvla.paths import ablation_names
 from cowvla.stages.pipeline import run_pipeline
+from cowvla.training import distributed
 
 BASELINES = ("scripted", "expert_chunks", "random")
 
@@ -83,15 +85,22 @@ def usage() -> str:
         "presets (preset=NAME): smoke, cpu (default), paper\n"
         "examples: cowvla train +ablation=motion_cot\n"
         "          cowvla train +ablation=motion_cot finetune.lambda2=0.01 stages.force=[finetune]\n"
-        "          cowvla train ablation=wo_la preset=smoke tracker=none"
+        "          cowvla train ablation=wo_la preset=smoke tracker=none\n"
+        "          torchrun --nproc_per_node=2 -m cowvla train +ablation=motion_cot   # DDP on every rank"
     )
 
 
 def run(overrides: list[str]) -> int:
     cfg = compose(overrides)
     name = cfg.ablation or "trained"
-    print(f"cowvla train: ablation={cfg.ablation} preset={cfg.preset} experiment={cfg.experiment}")
+    main = int(os.environ.get("RANK", "0")) == 0  # torchrun sets RANK; one process is rank 0
+    if main:
+        print(f"cowvla train: ablation={cfg.ablation} preset={cfg.preset} experiment={cfg.experiment}")
     outcomes = run_pipeline(cfg, target="eval")
+    # Under torchrun the ranks part here: the baselines and the tables are rank 0's, in one process.
+    distributed.shutdown()
+    if not main:
+        return 0
     total = sum(o.seconds for o in outcomes.values())
     ran = [n for n, o in outcomes.items() if not o.reused]
     reused = [n for n, o in outcomes.items() if o.reused]

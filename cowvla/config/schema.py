@@ -195,6 +195,14 @@ class StagesConf:
 
 
 @dataclass
+class PerfConf:
+    """Switches that change how fast a stage trains, not what it computes (not hashed)."""
+
+    prefetch: bool = MISSING  # collate the next batch on a background thread
+    attention: str = MISSING  # sdpa | eager
+
+
+@dataclass
 class ArtifactsConf:
     verify: str = MISSING  # size | full: what reusing an artifact checks (cowvla.artifacts.VERIFY_LEVELS)
     on_damage: str = MISSING  # error | rebuild (cowvla.artifacts.DAMAGE_POLICIES)
@@ -245,6 +253,7 @@ class CowvlaConf:
     tracker: TrackerConf = field(default_factory=TrackerConf)
     paths: PathsConf = field(default_factory=PathsConf)
     stages: StagesConf = field(default_factory=StagesConf)
+    perf: PerfConf = field(default_factory=PerfConf)
     artifacts: ArtifactsConf = field(default_factory=ArtifactsConf)
     analysis: AnalysisConf = field(default_factory=AnalysisConf)
     figures: FiguresConf = field(default_factory=FiguresConf)

@@ -15,6 +15,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import Artifact, ArtifactStore
+from cowvla.training.distributed import SINGLE, World
 
 # A stage that trains a model saves it with ``save_pretrained`` into this folder of its artifact;
 # the key of such a stage hashes MODEL_FILES too, so artifacts saved another way are not reused.
@@ -24,13 +25,15 @@ MODEL_FILES = "model/{config.json,model.safetensors}"
 
 @dataclass
 class StageContext:
-    """Everything a builder may use: the config, its upstream artifacts, the store, a device."""
+    """Everything a builder may use: the config, its upstream artifacts, the store, a device,
+    and the ranks that build it together (`SINGLE` unless the stage is ``distributed``)."""
 
     cfg: DictConfig
     store: ArtifactStore
     inputs: dict[str, Artifact]
     device: torch.device
     tracker: Any = None
+    world: World = SINGLE
 
     def input_path(self, stage: str) -> Path:
         if stage not in self.inputs:
@@ -50,6 +53,7 @@ class Stage:
         enabled: whether the configured variant uses this stage at all.
         feeds_next: when built, the next node goes on with this node's random stream instead
             of starting from the seed (a cache built for its consumer, as if inside its run).
+        distributed: under torchrun, trained by every rank with DDP (else rank 0 builds it alone).
     """
 
     name: str
@@ -58,6 +62,7 @@ class Stage:
     build: Callable[[StageContext, Path], dict]
     enabled: Callable[[DictConfig], bool] = lambda cfg: True
     feeds_next: bool = False
+    distributed: bool = False
 
 
 def plain(node: Any) -> Any:

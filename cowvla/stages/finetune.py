@@ -28,13 +28,12 @@ from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
 from cowvla.stages.latents import NO_TARGET, LatentCache, node
 from cowvla.stages.vla_common import (
-    VLA_META, VLATraining, batch_maker, build_decoder, layout_for, load_decoder, observed_images, save_decoder,
-    text_ids, training_metrics,
+    VLA_META, VLASetup, batch_maker, build_decoder, layout_for, load_decoder, observed_images, save_decoder,
+    text_ids, train_setup, training_metrics,
 )
 from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.tokenizers.fast import FastTokenizer
 from cowvla.tokenizers.text import TextIds
-from cowvla.training.loop import train
 
 
 def from_pretrain(cfg: DictConfig) -> bool:
@@ -100,7 +99,9 @@ def first_demos_per_task(task_indices: np.ndarray, k: int) -> np.ndarray:
     return np.flatnonzero(rank < k)
 
 
-def build(ctx: StageContext, out: Path) -> dict:
+def setup(ctx: StageContext) -> VLASetup:
+    """The decoder (from ``pretrain`` when the variant starts there), the sequences and the
+    batches this stage trains on."""
     cfg, ft = ctx.cfg, ctx.cfg.finetune
     layout = layout_for(cfg)
     data_dir = ctx.input_path("data")
@@ -123,15 +124,23 @@ def build(ctx: StageContext, out: Path) -> dict:
         missing, unexpected = model.load_weights(ctx.input_path("pretrain") / MODEL_DIR, strict=False)
         if unexpected or any(not k.startswith("latent_head") for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
-    curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
     observed = observed_images(cfg, demos, keyframes)
-    result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), ft.optim, out,
-                   ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune", on_checkpoint=curve)
+    return VLASetup(model, sequences, batch_maker(sequences, layout, latents, observed), ft.optim, "finetune")
+
+
+def build(ctx: StageContext, out: Path) -> dict:
+    ft = ctx.cfg.finetune
+    prepared = setup(ctx)
+    # The learning curve is rank 0's: the other ranks of a torchrun job only train.
+    curve = None
+    if ft.curve_every > 0 and ctx.world.main:
+        curve = _learning_curve(ctx, prepared.model, text_ids(ctx.input_path("data")), out)
+    result = train_setup(ctx, prepared, out, on_checkpoint=curve)
     if curve is not None:
         curve(ft.optim.steps, force=True)
-    save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
-                              "use_query": ft.use_query})
-    return training_metrics(sequences, model, result, ft.optim.batch_size)
+    save_decoder(prepared.model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
+                                       "use_query": ft.use_query})
+    return training_metrics(prepared.sequences, prepared.model, result, ft.optim.batch_size)
 
 
 def load_policy(finetune: Artifact, device: torch.device | str = "cpu", temperature: float = 0.0,

@@ -9,18 +9,21 @@ stage saying whether it was reused or ran, and how long it took.
 from __future__ import annotations
 
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from cowvla.artifacts import Artifact, ArtifactStore, artifact_key
+from cowvla.artifacts import SCRATCH_DIR, Artifact, ArtifactStore, artifact_key
 from cowvla.errors import UserError
-from cowvla.stages.base import StageContext
+from cowvla.stages.base import Stage, StageContext
 from cowvla.stages.registry import STAGE_NAMES, STAGE_ORDER, STAGES, check_choices
 from cowvla.tracking import start_run
+from cowvla.training import distributed
+from cowvla.training.distributed import SINGLE, World
 from cowvla.training.loop import pick_device
 from cowvla.training.seed import seed_everything
 
@@ -82,7 +85,8 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
     if cfg.threads > 0:
         # On a shared machine one thread per process avoids OpenMP threads waiting on each other.
         torch.set_num_threads(cfg.threads)
-    store, device = store_for(cfg), pick_device(cfg.device)
+    world = distributed.init(cfg.device)
+    store, device = store_for(cfg), distributed.device_for(pick_device(cfg.device), world)
     keys = plan_keys(cfg, target)
     outcomes: dict[str, StageOutcome] = {}
     reseed = True
@@ -90,29 +94,56 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
         stage = STAGES[name]
         inputs = _by_stage(stage.inputs(cfg), {dep: o.artifact for dep, o in outcomes.items()})
         config_slice = stage.config_slice(cfg)
+        collective = world.distributed and stage.distributed
         started = time.perf_counter()
         ran = False
 
-        def builder(work_dir: Path, stage=stage, inputs=inputs, key=key, reseed=reseed) -> dict:
+        def builder(work_dir: Path, stage=stage, inputs=inputs, key=key, reseed=reseed, collective=collective) -> dict:
             nonlocal ran
             ran = True
+            if collective:
+                distributed.broadcast(True, world)  # the other ranks start training this stage with us
             # Model initialisation must not depend on which stages ran earlier in this process,
             # except for a cache built for this very stage just before it (Stage.feeds_next).
             if reseed:
                 seed_everything(cfg.seed)
             with start_run(cfg, stage.name, key, runs_root(cfg), {d: a.key for d, a in inputs.items()}) as run:
-                ctx = StageContext(cfg=cfg, store=store, inputs=inputs, device=device, tracker=run)
+                ctx = StageContext(cfg=cfg, store=store, inputs=inputs, device=device, tracker=run,
+                                   world=world if collective else SINGLE)
                 metrics = stage.build(ctx, work_dir)
                 run.summarize(metrics)
             return metrics
 
-        artifact, _ = store.build(stage.name, key, config_slice, {d: a.key for d, a in inputs.items()}, builder,
-                                  force=stage.name in cfg.stages.force or name in cfg.stages.force,
-                                  verify=cfg.artifacts.verify, on_damage=cfg.artifacts.on_damage,
-                                  warn=lambda line: print(line, file=sys.stderr))
+        if world.main:
+            artifact, _ = store.build(stage.name, key, config_slice, {d: a.key for d, a in inputs.items()}, builder,
+                                      force=stage.name in cfg.stages.force or name in cfg.stages.force,
+                                      verify=cfg.artifacts.verify, on_damage=cfg.artifacts.on_damage,
+                                      warn=lambda line: print(line, file=sys.stderr))
+            if collective and not ran:
+                distributed.broadcast(False, world)  # reused: nobody trains
+        elif collective and distributed.broadcast(None, world):
+            ran = True
+            _train_alongside(cfg, stage, store, key, inputs, device, world)
+        distributed.barrier(world)  # rank 0 has put the artifact in place
+        if not world.main:
+            artifact = store.get(stage.name, key)
         seconds = time.perf_counter() - started
         outcomes[name] = StageOutcome(name, key, not ran, seconds, artifact)
         reseed = not (ran and stage.feeds_next)
-        log(f"[{'ran   ' if ran else 'reused'}] {name:<16} {key}  {seconds:7.1f}s  {artifact.path}")
-        sys.stdout.flush()
+        if world.main:
+            log(f"[{'ran   ' if ran else 'reused'}] {name:<16} {key}  {seconds:7.1f}s  {artifact.path}")
+            sys.stdout.flush()
     return outcomes
+
+
+def _train_alongside(cfg: DictConfig, stage: Stage, store: ArtifactStore, key: str, inputs: dict[str, Artifact],
+                     device: torch.device, world: World) -> None:
+    """A rank other than 0 trains ``stage`` with rank 0: what it writes goes to a scratch folder
+    (dropped), except that the folder's ``checkpoints`` is rank 0's, so resuming reads the same state."""
+    local = OmegaConf.merge(cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
+    with tempfile.TemporaryDirectory(prefix=f"cowvla-rank{world.rank}-") as scratch:
+        work = Path(scratch)
+        (work / SCRATCH_DIR).symlink_to(store.work_path(stage.name, key) / SCRATCH_DIR, target_is_directory=True)
+        seed_everything(cfg.seed)
+        with start_run(local, stage.name, key, work / "runs") as run:
+            stage.build(StageContext(cfg=cfg, store=store, inputs=inputs, device=device, tracker=run, world=world), work)

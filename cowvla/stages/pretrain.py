@@ -23,11 +23,11 @@ from cowvla.stages.base import MODEL_FILES, StageContext, plain
 from cowvla.stages.lam import load_lam_ids
 from cowvla.stages.latents import NO_TARGET, LatentCache, node
 from cowvla.stages.vla_common import (
-    VLATraining, batch_maker, build_decoder, layout_for, observed_images, save_decoder, text_ids, training_metrics,
+    VLASetup, batch_maker, build_decoder, layout_for, observed_images, save_decoder, text_ids, train_setup,
+    training_metrics,
 )
 from cowvla.stages.vq import load_tokens
 from cowvla.tokenizers.vocab import VocabLayout
-from cowvla.training.loop import train
 
 
 def uses_latent(cfg: DictConfig) -> bool:
@@ -119,7 +119,8 @@ def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
     return window_starts(split.lengths, split.lengths - span(cfg), cfg.pretrain.window_stride)
 
 
-def build(ctx: StageContext, out: Path) -> dict:
+def setup(ctx: StageContext) -> VLASetup:
+    """The decoder, the sequences and the batches this stage trains on."""
     cfg, pre = ctx.cfg, ctx.cfg.pretrain
     layout = layout_for(cfg)
     data_dir = ctx.input_path("data")
@@ -136,7 +137,12 @@ def build(ctx: StageContext, out: Path) -> dict:
                           pre.latent_weight if latents is not None else 0.0, group_weights)
     # The first image of every layout (v1) is the observation; with visual features it is read as pixels too.
     observed = observed_images(cfg, video, video.rows(starts, np.array([0])))
-    result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), pre.optim, out,
-                   ctx.tracker, seed=cfg.seed, device=ctx.device, desc="pretrain")
-    save_decoder(model, out, {"stage": "pretrain", "latent_dim": 0 if latents is None else int(latents.shape[1])})
-    return training_metrics(sequences, model, result, pre.optim.batch_size)
+    return VLASetup(model, sequences, batch_maker(sequences, layout, latents, observed), pre.optim, "pretrain")
+
+
+def build(ctx: StageContext, out: Path) -> dict:
+    prepared = setup(ctx)
+    result = train_setup(ctx, prepared, out)
+    latent_dim = prepared.model.config.latent_dim if uses_latent(ctx.cfg) else 0
+    save_decoder(prepared.model, out, {"stage": "pretrain", "latent_dim": latent_dim})
+    return training_metrics(prepared.sequences, prepared.model, result, prepared.optim.batch_size)

@@ -7,7 +7,10 @@ pre-training does not depend on the FAST tokenizer's fit — an l_a sweep shares
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -23,6 +26,7 @@ from cowvla.stages.data import TEXT_TOKENIZER_DIR
 from cowvla.stages.lam import NONE
 from cowvla.tokenizers.text import TextIds, TextTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
+from cowvla.training.loop import TrainResult, train
 
 VLA_META = "vla.json"
 
@@ -42,7 +46,10 @@ def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_
     config = VLAConfig(**{**plain(cfg.model.vla), "latent_dim": max(1, latent_dim),
                           "latent_weight": latent_weight, "group_weights": group_weights,
                           "image_tokens": VQConfig(**plain(cfg.model.vq)).tokens_per_image})
-    return VLADecoder(config, layout)
+    model = VLADecoder(config, layout)
+    # How attention is computed, not what: perf.* never enters an artifact key.
+    model.lm.set_attn_implementation(cfg.perf.attention)
+    return model
 
 
 def save_decoder(model: VLADecoder, out: Path, meta: dict) -> None:
@@ -60,6 +67,32 @@ def load_decoder(artifact_dir: Path, device: torch.device | str = "cpu") -> tupl
 def text_ids(data_dir: Path) -> TextIds:
     """Instruction → ids with the instruction tokenizer of a ``data`` artifact."""
     return TextIds(TextTokenizer.load(data_dir / TEXT_TOKENIZER_DIR))
+
+
+@dataclass
+class VLASetup:
+    """What a VLA stage trains, before training: built by the stage, timed by `cowvla bench train`.
+
+    Parameters:
+        model: the decoder (its weights loaded from ``pretrain`` where the stage starts there).
+        sequences: every training sequence of the stage.
+        make_batch: ``indices -> batch`` for the training loop (see `batch_maker`).
+        optim: the stage's optimisation config (``pretrain.optim`` / ``finetune.optim``).
+        desc: the stage name shown on the progress bar.
+    """
+
+    model: VLADecoder
+    sequences: list[Sequence]
+    make_batch: Callable[[Any], dict]
+    optim: Any
+    desc: str
+
+
+def train_setup(ctx, setup: VLASetup, out: Path, on_checkpoint=None) -> TrainResult:
+    """The training loop on a stage's setup, on this stage's ranks and with its perf switches."""
+    return train(VLATraining(setup.model), setup.make_batch, len(setup.sequences), setup.optim, out, ctx.tracker,
+                 seed=ctx.cfg.seed, device=ctx.device, desc=setup.desc, on_checkpoint=on_checkpoint,
+                 world=ctx.world, prefetch=ctx.cfg.perf.prefetch)
 
 
 class VLATraining(torch.nn.Module):

@@ -2,10 +2,13 @@
 
 A stage hands over a model whose ``training_losses(batch, step)`` returns ``(loss, metrics)``,
 a ``make_batch(indices)`` function, and its optimisation config. The loop owns AdamW with
-linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU), DDP
-under ``torchrun``, a progress bar with loss and throughput, periodic metrics, atomic
-checkpoints, resume, and the NaN/Inf guard. An optional adversary (the extractor's PatchGAN
-discriminator) is stepped after the generator with its own optimizer.
+linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU),
+DistributedDataParallel when the stage is trained by every rank of a torchrun job (``world``;
+see `cowvla.training.distributed`), a progress bar with loss and throughput, periodic metrics,
+atomic checkpoints (rank 0 writes, every rank resumes from them), and the NaN/Inf guard. An
+optional adversary (the extractor's PatchGAN discriminator) is stepped after the generator with
+its own optimizer. ``prefetch`` collates the next batch on a background thread while this one
+trains (a `cowvla bench train` lever).
 
     result = train(model, make_batch, dataset_size, optim_cfg, work_dir, tracker, seed)
 """
@@ -13,9 +16,10 @@ discriminator) is stepped after the generator with its own optimizer.
 from __future__ import annotations
 
 import math
-import os
+import queue
 import resource
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,12 +27,12 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import torch.distributed as dist
 from tqdm import tqdm
 
 from cowvla.errors import NonFiniteLossError
 from cowvla.training.batches import BatchOrder
 from cowvla.training.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from cowvla.training.distributed import SINGLE, World, mean
 from cowvla.training.seed import seed_everything
 
 Batch = dict[str, Any]
@@ -52,6 +56,7 @@ class TrainResult:
     tokens_per_s: float
     peak_memory_gb: float
     seconds: float
+    step_seconds: list[float]  # wall time of each step run here, batch making included
 
 
 def pick_device(name: str) -> torch.device:
@@ -78,14 +83,6 @@ def peak_memory_gb(device: torch.device) -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # Linux reports KiB
 
 
-def _distributed() -> tuple[int, int]:
-    """(rank, world size); initialises the process group when started under torchrun."""
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    return (dist.get_rank(), world) if world > 1 else (0, 1)
-
-
 def _to_device(batch: Batch, device: torch.device) -> Batch:
     return {k: v.to(device, non_blocking=True) if torch.is_tensor(v) else v for k, v in batch.items()}
 
@@ -102,10 +99,17 @@ def train(
     adversary: Adversary | None = None,
     desc: str = "train",
     on_checkpoint: Callable[[int], None] | None = None,
+    world: World = SINGLE,
+    prefetch: bool = False,
 ) -> TrainResult:
-    """Train ``model`` for ``optim.steps`` steps, resuming from ``work_dir/checkpoints``."""
+    """Train ``model`` for ``optim.steps`` steps, resuming from ``work_dir/checkpoints``.
+
+    With ``world.distributed`` every rank calls this with the same arguments; each draws its
+    share of the global batch ``optim.batch_size`` and gradients are all-reduced. Only rank 0
+    writes checkpoints and logs; every rank resumes from rank 0's checkpoint (``work_dir`` of the
+    other ranks links it, see `cowvla.stages.pipeline`).
+    """
     seed_everything(seed)
-    rank, world = _distributed()
     model.to(device)
     # The adversary may live inside the model (a loss module); it has its own optimizer.
     adversary_params = {id(p) for p in adversary.module.parameters()} if adversary is not None else set()
@@ -118,36 +122,30 @@ def train(
         modules["adversary"] = adversary.module
         optimizers["adversary"] = torch.optim.AdamW(adversary.module.parameters(), lr=adversary.lr, betas=(0.5, 0.9))
     losses = _Losses(model)
-    if world > 1:  # gradients are all-reduced only when the forward goes through DDP
-        losses = torch.nn.parallel.DistributedDataParallel(losses)
-    order = BatchOrder(dataset_size, optim.batch_size, seed, rank, world)
+    if world.distributed:  # gradients are all-reduced only when the forward goes through DDP
+        # Unused parameters are real here: a latent head with weight 0, a stem without images.
+        losses = torch.nn.parallel.DistributedDataParallel(
+            losses, device_ids=[device.index] if device.type == "cuda" else None, find_unused_parameters=True)
+    order = BatchOrder(dataset_size, optim.batch_size, seed, world.rank, world.size)
     ckpt = work_dir / "checkpoints" / CHECKPOINT_NAME
     start = load_checkpoint(ckpt, modules, optimizers, schedulers) if ckpt.is_file() else 0
-    if start and rank == 0:
+    if start and world.main:
         print(f"[{desc}] resuming from checkpoint at step {start}", file=sys.stderr)
     autocast = torch.autocast("cuda", dtype=torch.bfloat16) if device.type == "cuda" else torch.autocast("cpu", enabled=False)
     bar = tqdm(range(start, optim.steps), desc=desc, initial=start, total=optim.steps,
-               disable=rank != 0, dynamic_ncols=True, leave=False)
+               disable=not world.main, dynamic_ncols=True, leave=False)
+    batches = _batches(lambda step: _to_device(make_batch(order.indices(step)), device), start, optim.steps, prefetch)
     samples = tokens = 0
     began = time.perf_counter()
+    step_seconds: list[float] = []
     metrics: dict[str, float] = {}
     model.train()
     for step in bar:
-        batch = _to_device(make_batch(order.indices(step)), device)
+        step_began = time.perf_counter()
+        batch = next(batches)
         with autocast:
-            loss, metrics = losses(batch, step)
-        if not torch.isfinite(loss):
-            raise NonFiniteLossError(
-                f"{desc}: loss became {loss.item()} at step {step}; stopped, last good checkpoint kept at {ckpt}"
-            )
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        grad_norm = torch.nn.utils.clip_grad_norm_(params, optim.grad_clip)
-        if not torch.isfinite(grad_norm):
-            raise NonFiniteLossError(f"{desc}: gradient norm became {grad_norm.item()} at step {step}; last good checkpoint kept at {ckpt}")
-        optimizer.step()
-        scheduler.step()
-        metrics = {"loss": loss.item(), **metrics, "grad_norm": grad_norm.item()}
+            metrics = train_step(losses, batch, params, optimizer, scheduler, optim.grad_clip, step,
+                                 f"{desc}: {{}} at step {step}; stopped, last good checkpoint kept at {ckpt}")
         if adversary is not None:
             with autocast:
                 adv = adversary.losses(batch, step)
@@ -157,19 +155,24 @@ def train(
                 adv_loss.backward()
                 optimizers["adversary"].step()
                 metrics.update(adv_metrics)
-        samples += _batch_len(batch) * world
-        tokens += int(batch.get("num_tokens", 0)) * world
+        samples += _batch_len(batch) * world.size
+        tokens += int(batch.get("num_tokens", 0)) * world.size
+        step_seconds.append(time.perf_counter() - step_began)
         elapsed = time.perf_counter() - began
         bar.set_postfix(loss=f"{metrics['loss']:.4f}", sps=f"{samples / elapsed:.1f}")
         done = step + 1
-        if rank == 0 and (done % optim.log_every == 0 or done == optim.steps):
-            tracker.log({**metrics, "lr": scheduler.get_last_lr()[0], "samples_per_s": samples / elapsed,
-                         "tokens_per_s": tokens / elapsed, "peak_memory_gb": peak_memory_gb(device)}, step=done)
-        if rank == 0 and (done % optim.ckpt_every == 0 and done < optim.steps):
+        if done % optim.log_every == 0 or done == optim.steps:
+            loss = mean(metrics["loss"], world)  # the global batch's loss: every rank takes part
+            if world.main:
+                tracker.log({**metrics, "loss": loss, "lr": scheduler.get_last_lr()[0], "samples_per_s": samples / elapsed,
+                             "tokens_per_s": tokens / elapsed, "peak_memory_gb": peak_memory_gb(device)}, step=done)
+        if world.main and (done % optim.ckpt_every == 0 and done < optim.steps):
             save_checkpoint(ckpt, done, modules, optimizers, schedulers)
             if on_checkpoint is not None:
                 on_checkpoint(done)
     bar.close()
+    if metrics:
+        metrics["loss"] = mean(metrics["loss"], world)
     elapsed = max(time.perf_counter() - began, 1e-9)
     return TrainResult(
         steps=optim.steps,
@@ -179,7 +182,54 @@ def train(
         tokens_per_s=tokens / elapsed,
         peak_memory_gb=peak_memory_gb(device),
         seconds=elapsed,
+        step_seconds=step_seconds,
     )
+
+
+def train_step(losses: torch.nn.Module, batch: Batch, params: list[torch.Tensor], optimizer: torch.optim.Optimizer,
+               scheduler: Any, grad_clip: float, step: int, failure: str) -> dict[str, float]:
+    """One optimizer step: forward, finiteness guard, backward, clip, AdamW, schedule.
+
+    Returns the step's metrics (``loss``, the model's own, ``grad_norm``); raises
+    `NonFiniteLossError` with ``failure`` (a format string for the bad value) before any
+    weight changes when the loss or the gradient norm is NaN/Inf.
+    """
+    loss, metrics = losses(batch, step)
+    if not torch.isfinite(loss):
+        raise NonFiniteLossError(failure.format(f"loss became {loss.item()}"))
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(params, grad_clip)
+    if not torch.isfinite(grad_norm):
+        raise NonFiniteLossError(failure.format(f"gradient norm became {grad_norm.item()}"))
+    optimizer.step()
+    scheduler.step()
+    return {"loss": loss.item(), **metrics, "grad_norm": grad_norm.item()}
+
+
+def _batches(make: Callable[[int], Batch], start: int, stop: int, prefetch: bool):
+    """The batches of steps ``start..stop-1`` in order; with ``prefetch`` made one step ahead on a thread."""
+    if not prefetch:
+        return (make(step) for step in range(start, stop))
+    ready: queue.Queue = queue.Queue(maxsize=1)
+
+    def produce() -> None:
+        for step in range(start, stop):
+            try:
+                ready.put((make(step), None))
+            except Exception as exc:  # handed to the training thread, which raises it
+                ready.put((None, exc))
+                return
+
+    def consume():
+        for _ in range(start, stop):
+            batch, exc = ready.get()
+            if exc is not None:
+                raise exc
+            yield batch
+
+    threading.Thread(target=produce, daemon=True).start()
+    return consume()
 
 
 class _Losses(torch.nn.Module):
