@@ -3,6 +3,8 @@
 - ``env``: batched environment steps/s with rendering (the benchmark's own loop).
 - ``tokenize``: VQ encoding frames/s and FAST chunks/s on the benchmark's data.
 - ``paper``: the ``paper`` preset's decoder parameter count and sequence lengths (no training).
+- ``train``: every variant's VLA training step: time, throughput, memory, MFU, overhead
+  (`cowvla.commands.bench_train`; prints its own table).
 """
 
 from __future__ import annotations
@@ -77,15 +79,26 @@ def bench_paper_command(overrides: list[str]) -> dict:
             "f": cfg.lme.clip_len}
 
 
-BENCHMARKS = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command}
+def bench_train_command(args: list[str]) -> None:
+    from cowvla.commands.bench_train import bench_train_command as bench_train
+
+    bench_train(args)
+
+
+# name -> function of the remaining arguments: a dict printed as JSON, or None (printed its own table)
+BENCHMARKS = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command,
+              "train": bench_train_command}
 
 
 def usage() -> str:
-    return f"usage: cowvla bench WHAT [OVERRIDES ...]\n\nbenchmarks: {', '.join(BENCHMARKS)}"
+    return (f"usage: cowvla bench WHAT [OVERRIDES ...]\n\nbenchmarks: {', '.join(BENCHMARKS)}\n"
+            "  cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]")
 
 
 def run(args: list[str]) -> int:
     if not args or args[0] not in BENCHMARKS:
         raise UserError(f"bench: expected one of {', '.join(BENCHMARKS)}")
-    print(json.dumps(BENCHMARKS[args[0]](args[1:]), indent=2, default=float))
+    result = BENCHMARKS[args[0]](args[1:])
+    if result is not None:
+        print(json.dumps(result, indent=2, default=float))
     return 0

@@ -73,6 +73,9 @@ CATALOGUE = [
     ("runs-show-unknown-run", ["runs", "show", "no_such_run"], "runs show no_such_run: no run", None),
     ("runs-rerun-unknown-run", ["runs", "rerun", "no_such_run"], "runs rerun no_such_run: no run", None),
     ("bench-unknown", ["bench", "gpu"], "bench: expected one of", None),
+    ("bench-train-unknown-variant", ["bench", "train", "--variants", "motion,nope"],
+     "bench train --variants=motion,nope: nope is not one of", None),
+    ("bench-train-bad-steps", ["bench", "train", "--steps", "0"], "bench train --steps=0: expected timed steps, an integer >= 1", None),
     ("data-no-action", ["data"], "data: expected one of generate, info", None),
     ("artifacts-no-action", ["artifacts"], "artifacts: expected one of verify", None),
     ("artifacts-unknown", ["artifacts", "verify", "vq/0123"], "artifacts verify vq/0123: no such artifact", None),
@@ -99,6 +102,7 @@ CATALOGUE = [
     ("unknown-policy", ["eval", "policy=oracle"], "eval.policy=oracle: expected one of", None),
     ("unknown-device", ["train", "device=tpu"], "device=tpu: expected one of auto, cpu, cuda", None),
     ("unknown-verify-level", ["train", "artifacts.verify=sometimes"], "artifacts.verify=sometimes: expected one of size, full", None),
+    ("unknown-attention", ["train", "perf.attention=flash"], "perf.attention=flash: expected one of sdpa, eager", None),
     ("unknown-force-stage", ["train", "stages.force=[finetuning]"], "stages.force: unknown stage(s) ['finetuning']", None),
     ("incompatible-choices", ["train", "+ablation=motion_cot", "lme=wan"], "pretrain.target=motion needs lme=vidtwin", None),
     # files the overrides point at

@@ -1,0 +1,34 @@
+"""`cowvla bench train` on the smoke preset: the table, the JSON in the run folder, and its sums."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cowvla.cli import main
+
+
+def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_overrides, tmp_path, capsys):
+    code = main(["bench", "train", "--variants", "wo_la,motion_cot", "--steps", "3", "--warmup", "1",
+                 "--profile", "threads=1", *smoke_overrides])
+    out = capsys.readouterr().out
+    assert code == 0
+    path = Path(out.split("bench: ", 1)[1].split()[0])
+    result = json.loads(path.read_text())
+    assert path.parent.parent == tmp_path / "runs"  # the bench's own tracked run folder
+    # wo_la has no pre-training; motion_cot trains both stages
+    assert [(r["variant"], r["stage"]) for r in result["rows"]] == [
+        ("wo_la", "finetune"), ("motion_cot", "pretrain"), ("motion_cot", "finetune")]
+    assert result["matmul_peak"]["dtype"] == "float32" and result["matmul_peak"]["flops_per_s"] > 0
+    for r in result["rows"]:
+        assert r["samples_per_s"] == pytest.approx(r["batch_size"] / r["step_s"])
+        assert r["overhead"] == pytest.approx(r["step_s"] / r["bare_step_s"])
+        assert r["mfu"] == pytest.approx(r["flops_per_step"] / r["step_s"] / result["matmul_peak"]["flops_per_s"])
+        assert 0 <= r["padding_fraction"] < 1 and r["mean_length"] <= r["padded_length"]
+        assert r["tokens_per_s"] == pytest.approx(r["mean_length"] * r["batch_size"] / r["step_s"])
+        assert 0 < r["mfu"] < 1 and r["peak_memory_gb"] > 0
+        assert r["profile"] and all(op["self_cpu_ms"] >= 0 for op in r["profile"])
+    # the pre-training sequence [T, v1, Q, vf] is shorter than fine-tuning's two keyframes + chunks
+    rows = {(r["variant"], r["stage"]): r for r in result["rows"]}
+    assert rows[("motion_cot", "pretrain")]["mean_length"] < rows[("motion_cot", "finetune")]["mean_length"]
+    assert "fw/bare" in out and "matmul peak" in out and "framework / bare <= 1.10" in out
