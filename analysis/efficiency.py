@@ -4,6 +4,13 @@ Reproduces Fig. 6 (`fig:efficiency_tradeoff_groups`): x = pre-training throughpu
 rate, bubble area ∝ training-time peak GPU memory; blue world-model baselines, orange
 latent-action baselines, green ours. `pareto_front` (variants no other variant beats on both
 speed and success) goes beyond the paper, which states the trade-off in words.
+
+Speed and memory come from a `cowvla bench train` result when there is one (``analysis.bench``,
+else the latest finished bench run): every variant's pre-training step measured side by side in
+one process. Success is the latest checkpoint evaluation of the same ablation and preset. Without
+a bench, each ablation's own latest pre-training run and an evaluation of its chain are used
+(their throughput was measured while they trained, but not side by side). ``source`` in the CSV
+says which.
 """
 
 from __future__ import annotations
@@ -12,6 +19,8 @@ from pathlib import Path
 
 import pandas as pd
 from omegaconf import DictConfig
+
+import json
 
 from analysis._figure import FigureFiles, new_figure, save_figure
 from analysis.base import Found, Written
@@ -79,34 +88,90 @@ DESCRIPTION = 'pre-training throughput vs success, bubble = peak memory (Fig. 6)
 
 
 def find(cfg: DictConfig, overrides: list[str]) -> Found:
-    """Per ablation, the latest pretrain run and the latest checkpoint eval run of a chain built on it."""
+    """One row per ablation: pre-training speed and memory (bench or run) and checkpoint success."""
     families = {name: figures.family for name, figures in ablation_figures().items() if figures.family}
     ablations = list(cfg.analysis.ablations or families)
     unknown = [a for a in ablations if a not in families]
     if unknown:
         raise UserError(f"analysis.ablations: {unknown[0]!r} has no place in Fig. 6 (wo_la has no pre-training to "
                         f"time); expected some of {', '.join(families)}")
-    pretrains, evals = finished_runs(cfg, "pretrain"), finished_runs(cfg, "eval")
-    store, rows, notes = store_for(cfg), [], []
+    bench_path = _bench_file(cfg)
+    if bench_path is not None:
+        return _from_bench(cfg, bench_path, ablations, families)
+    return _from_runs(cfg, ablations, families)
+
+
+def _bench_file(cfg: DictConfig) -> Path | None:
+    """``analysis.bench``, else the newest finished bench run's result; None when there is none."""
+    from cowvla.commands.bench_train import BENCH_FILE
+
+    if cfg.analysis.bench is not None:
+        path = Path(cfg.analysis.bench)
+        if not path.is_file():
+            raise UserError(f"analysis.bench={path}: no such file; expected a {BENCH_FILE} that `cowvla bench train` wrote")
+        return path
+    benches = finished_runs(cfg, "bench")
+    for _, run in benches.iloc[::-1].iterrows():
+        if (Path(run["dir"]) / BENCH_FILE).is_file():
+            return Path(run["dir"]) / BENCH_FILE
+    return None
+
+
+def _checkpoint_evals(cfg: DictConfig, ablation: str) -> list[pd.Series]:
+    """Finished evaluation runs of a trained checkpoint of ``ablation``, newest first."""
+    store, evals = store_for(cfg), finished_runs(cfg, "eval")
+    found = []
+    for _, run in evals[evals["ablation"] == ablation].iloc[::-1].iterrows():
+        artifact = store.get("eval", run["key"])
+        if artifact is not None and artifact.manifest["config"]["eval"]["policy"] == "checkpoint":
+            found.append((run, artifact))
+    return found
+
+
+def _from_bench(cfg: DictConfig, path: Path, ablations: list[str], families: dict) -> Found:
+    bench = json.loads(path.read_text())
+    pretrain = {r["variant"]: r for r in bench["rows"] if r["stage"] == "pretrain"}
+    # CUDA peak allocation is the paper's "peak GPU memory"; peak RSS on CPU also holds the data
+    # the process loaded, so there the training working set (peak minus RSS before the steps) is used.
+    memory = "peak_memory_gb" if bench["device"].startswith("cuda") else "step_memory_gb"
+    rows, notes = [], []
+    for name in ablations:
+        if name not in pretrain:
+            notes.append(f"{name}: not in the bench {path}; skipped")
+            continue
+        evals = [(run, a) for run, a in _checkpoint_evals(cfg, name) if run.get("preset") == bench["preset"]]
+        if not evals:
+            notes.append(f"{name}: no finished checkpoint eval run at preset {bench['preset']}; skipped")
+            continue
+        ev_run = evals[0][0]
+        row = pretrain[name]
+        rows.append(dict(variant=name, family=families[name], tokens_per_s=row["tokens_per_s"],
+                         samples_per_s=row["samples_per_s"], success=ev_run.get("summary.success/average"),
+                         peak_mem_gb=row[memory], mfu=row["mfu"], source=f"bench {path}", eval_run=ev_run["run_id"]))
+    if not rows:
+        raise UserError(f"no ablation of the bench {path} has a finished checkpoint eval run at preset "
+                        f"{bench['preset']} under {runs_root(cfg)}; run `cowvla train +ablation=NAME` first")
+    return Found(pd.DataFrame(rows), {"bench": str(path), "runs": str(runs_root(cfg))}, notes)
+
+
+def _from_runs(cfg: DictConfig, ablations: list[str], families: dict) -> Found:
+    """Per ablation, the latest pretrain run and the latest checkpoint eval run of a chain built on it."""
+    pretrains = finished_runs(cfg, "pretrain")
+    rows, notes = [], []
     for name in ablations:
         found = latest_run_artifact(cfg, pretrains, "pretrain", name)
         if found is None:
             notes.append(f"{name}: no finished pretrain run; skipped")
             continue
         pre_run, pretrain = found
-        ev_run = None
-        for _, run in evals[evals["ablation"] == name].iloc[::-1].iterrows():
-            artifact = store.get("eval", run["key"])
-            if (artifact is not None and artifact.manifest["config"]["eval"]["policy"] == "checkpoint"
-                    and pretrain_of_eval(artifact) == pretrain.key):
-                ev_run = run
-                break
+        ev_run = next((run for run, artifact in _checkpoint_evals(cfg, name)
+                       if pretrain_of_eval(artifact) == pretrain.key), None)
         if ev_run is None:
             notes.append(f"{name}: no finished checkpoint eval run of a chain on pretrain {pretrain.key}; skipped")
             continue
         rows.append(dict(variant=name, family=families[name], tokens_per_s=pre_run.get("summary.tokens_per_s"),
                          samples_per_s=pre_run.get("summary.samples_per_s"), success=ev_run.get("summary.success/average"),
-                         peak_mem_gb=pre_run.get("summary.peak_memory_gb"), pretrain_run=pre_run["run_id"],
+                         peak_mem_gb=pre_run.get("summary.peak_memory_gb"), source=f"run {pre_run['run_id']}",
                          eval_run=ev_run["run_id"]))
     if not rows:
         raise UserError(f"no ablation has both a finished pretrain run and a checkpoint eval run under {runs_root(cfg)}; "

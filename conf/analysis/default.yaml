@@ -11,3 +11,4 @@ sweep: null        # sensitivity (null -> n_la_grid); tables needs one (analysis
 seed: 0            # shuffled-mask baseline, KMeans, which clips the examples show
 checkpoint: null   # policy-probes: a finetune artifact folder; null -> the latest one
 probe_episodes: 4  # policy-probes: expert episodes per task of every evaluation suite
+bench: null        # efficiency: a bench_train.json of `cowvla bench train`; null -> the latest bench run (else training runs)

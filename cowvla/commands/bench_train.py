@@ -12,7 +12,9 @@ decoder and its batches; then, on the same batches from the same initial weights
 
 It reports the median step after W warm-up steps, samples/s, tokens/s (real tokens), the
 padding fraction, peak memory, model FLOPs per step (`throughput.FLOP_METHOD`), MFU, and
-framework ÷ bare. Output: a table on stdout, ``bench_train.json`` in the bench's run folder
+framework ÷ bare. After each fine-tuning row, the closed-loop policy of that decoder decides
+for a batch of ``--eval-envs`` environments (100; 0: off): policy decisions/s (one decision is
+one FAST chunk for one environment: VQ-encode the frame, decode the chunk with the KV cache). Output: a table on stdout, ``bench_train.json`` in the bench's run folder
 (``paths.runs``), and that run's W&B mirror. Upstream artifacts (data, tokenizers, extractor,
 latent-action model) are built or reused with 2 training steps each: a decoder step's cost
 depends on their shapes, not their quality. Fine-tuning is timed from fresh weights
@@ -37,7 +39,7 @@ from cowvla.config.compose import compose
 from cowvla.errors import UserError
 from cowvla.paths import ablation_names
 from cowvla.stages import finetune, pretrain
-from cowvla.stages.base import StageContext
+from cowvla.stages.base import StageContext, plain
 from cowvla.stages.pipeline import run_pipeline, runs_root, store_for
 from cowvla.stages.registry import STAGES
 from cowvla.stages.vla_common import VLATraining
@@ -52,13 +54,14 @@ STAGE_MODULES = {"pretrain": pretrain, "finetune": finetune}
 UPSTREAM = ["tokenizer.vq.optim.steps=2", "lme.optim.steps=2", "lam.optim.steps=2"]
 BENCH_FILE = "bench_train.json"
 FLAGS = {"--variants": "a comma-separated list of ablations", "--stages": "pretrain and/or finetune",
-         "--steps": "timed steps, an integer >= 1", "--warmup": "warm-up steps, an integer >= 0"}
+         "--steps": "timed steps, an integer >= 1", "--warmup": "warm-up steps, an integer >= 0",
+         "--eval-envs": "environments deciding together, an integer >= 0"}
 
 
 def parse(args: list[str]) -> tuple[dict, list[str]]:
     """``(options, overrides)`` from the command line; UserError naming the flag on bad input."""
     opts = {"variants": list(DEFAULT_VARIANTS), "stages": ["pretrain", "finetune"], "steps": 10, "warmup": 3,
-            "profile": False}
+            "profile": False, "eval-envs": 100}
     overrides, i = [], 0
     while i < len(args):
         arg = args[i]
@@ -76,7 +79,7 @@ def parse(args: list[str]) -> tuple[dict, list[str]]:
 
 
 def _flag_value(flag: str, value: str):
-    if flag in ("--steps", "--warmup"):
+    if flag in ("--steps", "--warmup", "--eval-envs"):
         low = 1 if flag == "--steps" else 0
         if not value.isdigit() or int(value) < low:
             raise UserError(f"bench train {flag}={value}: expected {FLAGS[flag]}")
@@ -145,7 +148,38 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
         "bare_peak_memory_gb": bare_peak, "bare_step_memory_gb": bare_peak - bare_base,
         "flops_per_step": flops, "mfu": flops / step / peak["flops_per_s"], "bare_mfu": flops / bare_step / peak["flops_per_s"],
         **({"profile": top} if top is not None else {}),
+        **(policy_decisions(cfg, ctx, prepared.model, opts["eval-envs"]) if stage == "finetune" and opts["eval-envs"] else {}),
     }
+
+
+def policy_decisions(cfg: DictConfig, ctx: StageContext, model, num_envs: int, decisions: int = 3) -> dict:
+    """Decisions/s of the decoder's closed-loop policy for ``num_envs`` environments at once
+    (median over ``decisions`` decisions from the first frame; rendering not included)."""
+    from cowvla.envs.tabletop import TabletopVecEnv
+    from cowvla.envs.tabletop.tasks import suite_tasks
+    from cowvla.policy.vla_policy import VLAPolicy
+    from cowvla.stages.fast import TOKENIZER_DIR
+    from cowvla.stages.vla_common import text_ids
+    from cowvla.stages.vq import load_tokenizer
+    from cowvla.tokenizers.fast import FastTokenizer
+
+    ft = cfg.finetune
+    policy = VLAPolicy(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
+                       FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text_ids(ctx.input_path("data")),
+                       ft.n_keyframes, ft.chunk_len, ft.use_query)
+    tasks = suite_tasks(list(cfg.eval.suites), plain(cfg.benchmark.task_indices))
+    env = TabletopVecEnv([tasks[i % len(tasks)] for i in range(num_envs)], cfg.benchmark.image_size, cfg.benchmark.clutter)
+    obs = env.reset(range(num_envs))
+    policy.reset(env.tasks)
+    seconds = []
+    for _ in range(decisions):
+        began = time.perf_counter()
+        policy.act(obs)  # an empty queue: all environments decide
+        seconds.append(time.perf_counter() - began)
+        for _ in range(ft.chunk_len - 1):
+            policy.act(obs)  # the rest of the chunk, open loop
+    decide = throughput.median_after(seconds, 0)
+    return {"eval_envs": num_envs, "decision_s": decide, "decisions_per_s": num_envs / decide}
 
 
 def _to(batch: dict, device: torch.device) -> dict:
@@ -162,6 +196,8 @@ def table(rows: list[dict], peak: dict) -> str:
                      f"{r['padding_fraction']:>6.1%}{r['step_memory_gb']:>8.3f}{r['flops_per_step'] / 1e9:>8.2f}{r['mfu']:>7.1%}")
     lines.append(f"matmul peak: {peak['flops_per_s'] / 1e9:.1f} GFLOP/s ({peak['dtype']} {peak['size']}^3, "
                  f"{peak['threads']} thread(s)); mem GB: peak RSS during the steps minus RSS before them")
+    lines += [f"policy decisions/s, {r['eval_envs']} environments deciding together: {r['variant']} "
+              f"{r['decisions_per_s']:.1f}" for r in rows if "decisions_per_s" in r]
     lines += [f"  {line}" for line in targets(rows)]
     return "\n".join(lines)
 

@@ -224,6 +224,7 @@ class AnalysisConf:
     seed: int = MISSING  # shuffled-mask baseline, KMeans, example choice
     checkpoint: Optional[str] = MISSING  # policy-probes: a finetune artifact folder; None: the latest one
     probe_episodes: int = MISSING  # policy-probes: expert episodes per task of every evaluation suite
+    bench: Optional[str] = MISSING  # efficiency: a bench_train.json; None: the latest bench run's (else training runs)
 
 
 @dataclass

@@ -13,6 +13,8 @@ The pieces `cowvla bench train` puts side by side in one process:
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import statistics
 import time
 from collections.abc import Callable
@@ -31,9 +33,11 @@ FLOP_METHOD = (
 )
 
 
-def matmul_peak(device: torch.device, size: int = 1024, repeats: int = 10) -> dict:
-    """Best-of-``repeats`` FLOP/s of a ``size`` x ``size`` matmul in the training dtype."""
+def matmul_peak(device: torch.device, size: int | None = None, repeats: int = 10) -> dict:
+    """Best-of-``repeats`` FLOP/s of a ``size`` x ``size`` matmul in the training dtype (size
+    1024 on CPU, 8192 on GPU: large enough to reach the units' peak, small enough to be quick)."""
     dtype = torch.bfloat16 if device.type == "cuda" else torch.float32
+    size = size or (8192 if device.type == "cuda" else 1024)
     a = torch.randn(size, size, device=device, dtype=dtype)
     b = torch.randn(size, size, device=device, dtype=dtype)
     best = float("inf")
@@ -117,7 +121,9 @@ class PeakMemory:
 
     On CPU the kernel's peak RSS of this process (VmHWM), reset by writing 5 to
     ``/proc/self/clear_refs`` (Linux ≥ 4.0), so several measurements in one process stay apart;
-    ``base`` is the RSS at the reset (data and code already resident). On GPU the CUDA peak
+    ``base`` is the RSS at the reset (data and code already resident). Freed heap is handed back
+    to the kernel first (glibc ``malloc_trim``): memory an earlier measurement freed but the
+    allocator kept would otherwise be reused without raising the RSS. On GPU the CUDA peak
     allocation, reset by `torch.cuda.reset_peak_memory_stats`.
     """
 
@@ -130,6 +136,8 @@ class PeakMemory:
             torch.cuda.reset_peak_memory_stats(self.device)
             self.base = torch.cuda.memory_allocated(self.device) / 2**30
             return
+        gc.collect()
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
         Path("/proc/self/clear_refs").write_text("5")
         self.base = _status_kib("VmRSS") / 2**20
 

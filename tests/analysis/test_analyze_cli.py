@@ -223,6 +223,28 @@ def test_efficiency_pairs_each_pretrain_with_an_eval_of_its_own_chain(tmp_path):
     assert _nonempty_png(tmp_path / "analysis" / "efficiency" / "efficiency.png")
 
 
+def test_efficiency_draws_speed_and_memory_from_a_smoke_bench(tmp_path):
+    from cowvla.cli import main
+
+    smoke = ["preset=smoke", f"paths.root={tmp_path}", "tracker=none", "device=cpu", "threads=1"]
+    assert main(["bench", "train", "--variants", "univla_style,motion_cot", "--stages", "pretrain", "--steps", "2",
+                 "--warmup", "1", *smoke]) == 0
+    bench = json.loads(next((tmp_path / "runs").glob("*-bench-*/bench_train.json")).read_text())
+    _run(tmp_path, "20990101-000000-ev-a", "eval", "motion_cot", "E_ours", {"success/average": 0.8})
+    _run(tmp_path, "20990101-000100-ev-b", "eval", "univla_style", "E_world", {"success/average": 0.7})
+    _artifact(tmp_path, "eval", "E_ours", {"eval": {"policy": "checkpoint"}}, {})
+    _artifact(tmp_path, "eval", "E_world", {"eval": {"policy": "checkpoint"}}, {})
+    assert analyze_command(["efficiency", *smoke]) == 0
+    runs = pd.read_csv(tmp_path / "analysis" / "efficiency" / "efficiency_runs.csv").set_index("variant")
+    measured = {r["variant"]: r for r in bench["rows"]}
+    assert sorted(runs.index) == ["motion_cot", "univla_style"]
+    for name, success in (("motion_cot", 0.8), ("univla_style", 0.7)):
+        assert runs.loc[name, "samples_per_s"] == pytest.approx(measured[name]["samples_per_s"])
+        assert runs.loc[name, "peak_mem_gb"] == pytest.approx(measured[name]["step_memory_gb"])  # CPU: working set
+        assert runs.loc[name, "success"] == success and runs.loc[name, "source"].startswith("bench ")
+    assert _nonempty_png(tmp_path / "analysis" / "efficiency" / "efficiency.png")
+
+
 def _fake_sweep_results(root: Path, name: str, indices: list[int], overrides: list[str]) -> None:
     """Eval artifacts (summary.json only) where the sweep's runs ``indices`` would put theirs."""
     for i, (point, cfg) in enumerate(run_configs(name, load_sweep(name), overrides)):

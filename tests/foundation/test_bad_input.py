@@ -85,6 +85,8 @@ CATALOGUE = [
     ("sweep-only-out-of-range", ["sweep", "lambda_grid", "--only", "99"], "the sweep has runs 0..", None),
     ("sweep-bad-launcher", ["sweep", "lambda_grid", "-m", "launcher=kubernetes"], "launcher=kubernetes: expected one of", None),
     ("analyze-unknown", ["analyze", "mood"], "unknown analysis 'mood': expected one of", None),
+    ("analyze-bench-missing", ["analyze", "efficiency", "analysis.bench={input}"], "bench.json: no such file; expected a bench_train.json",
+     lambda d: d / "bench.json"),
     # overrides
     ("unknown-ablation", ["train", "+ablation=nope"], "unknown ablation 'nope': expected one of", None),
     ("unknown-preset", ["train", "preset=huge"], "unknown preset 'huge': expected one of cpu, paper, smoke", None),

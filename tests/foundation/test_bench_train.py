@@ -10,7 +10,7 @@ from cowvla.cli import main
 
 def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_overrides, tmp_path, capsys):
     code = main(["bench", "train", "--variants", "wo_la,motion_cot", "--steps", "3", "--warmup", "1",
-                 "--profile", "threads=1", *smoke_overrides])
+                 "--profile", "--eval-envs", "6", "threads=1", *smoke_overrides])
     out = capsys.readouterr().out
     assert code == 0
     path = Path(out.split("bench: ", 1)[1].split()[0])
@@ -28,6 +28,8 @@ def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_
         assert r["tokens_per_s"] == pytest.approx(r["mean_length"] * r["batch_size"] / r["step_s"])
         assert 0 < r["mfu"] < 1 and r["peak_memory_gb"] > 0
         assert r["profile"] and all(op["self_cpu_ms"] >= 0 for op in r["profile"])
+        if r["stage"] == "finetune":  # its closed-loop policy decided for 6 environments at once
+            assert r["eval_envs"] == 6 and r["decisions_per_s"] == pytest.approx(6 / r["decision_s"])
     # the pre-training sequence [T, v1, Q, vf] is shorter than fine-tuning's two keyframes + chunks
     rows = {(r["variant"], r["stage"]): r for r in result["rows"]}
     assert rows[("motion_cot", "pretrain")]["mean_length"] < rows[("motion_cot", "finetune")]["mean_length"]
