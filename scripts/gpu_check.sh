@@ -5,7 +5,7 @@
 #      reduced layer count, bf16 autocast: step time, tokens/s, MFU against the bf16 matmul peak
 #      measured in the same process, CUDA peak memory (upstream stages: 2 steps, a few episodes);
 #   2. one short co-fine-tuning on the built-in benchmark at the cpu preset's sizes, on the GPU.
-# Usage: scripts/gpu_check.sh [ROOT]   (LAYERS, BATCH, DEVICE, PRESET override the defaults;
+# Usage: scripts/gpu_check.sh [ROOT]   (LAYERS, BATCH, DEVICE, PRESET, EVAL_ENVS override the defaults;
 # DEVICE=cpu PRESET=smoke is how the tests run it without a GPU.)
 set -euo pipefail
 ROOT=${1:-outputs/gpu_check}
@@ -14,10 +14,10 @@ BATCH=${BATCH:-8}
 DEVICE=${DEVICE:-cuda}
 PRESET=${PRESET:-paper}
 COWVLA=${COWVLA:-cowvla}
-DATA=(benchmark.video_episodes_per_task=1 benchmark.play_episodes_per_task=0 benchmark.demos_per_task=2
+DATA=(benchmark.video_episodes_per_task=1 benchmark.play_episodes_per_task=1 benchmark.demos_per_task=2
       benchmark.generic_videos=2 eval.episodes_per_task=2 "paths.root=$ROOT" device="$DEVICE" tracker=none)
 
-timeout 210 "$COWVLA" bench train --variants motion_cot --stages pretrain,finetune --steps 10 --warmup 3 \
+timeout 210 "$COWVLA" bench train --variants motion_cot --stages pretrain,finetune --steps 10 --warmup 3 --eval-envs "${EVAL_ENVS:-100}" \
   preset="$PRESET" model.vla.backbone.num_layers="$LAYERS" \
   pretrain.optim.batch_size="$BATCH" finetune.optim.batch_size="$BATCH" "${DATA[@]}"
 

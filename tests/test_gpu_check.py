@@ -17,7 +17,8 @@ pytestmark = pytest.mark.slow
 def test_gpu_check_script_benches_and_fine_tunes(tmp_path):
     cowvla = Path(sys.executable).with_name("cowvla")
     env = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_SILENT": "true", "DEVICE": "cpu", "PRESET": "smoke",
-           "FT_PRESET": "smoke", "FT_STEPS": "4", "LAYERS": "1", "BATCH": "2", "COWVLA": str(cowvla)}
+           "FT_PRESET": "smoke", "FT_STEPS": "4", "LAYERS": "1", "BATCH": "2", "EVAL_ENVS": "4",
+           "COWVLA": str(cowvla)}
     done = subprocess.run(["bash", str(REPO / "scripts" / "gpu_check.sh"), str(tmp_path)], capture_output=True,
                           text=True, timeout=400, env=env, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
