@@ -27,6 +27,7 @@ from analysis.base import Found, Written
 from analysis.sources import ablation_figures, finished_runs, latest_run_artifact, pretrain_of_eval
 from cowvla.errors import UserError
 from cowvla.stages.pipeline import runs_root, store_for
+from cowvla.training.throughput import BENCH_FILE
 
 
 FAMILY_COLORS = {"world model": "tab:blue", "latent action": "tab:orange", "ours": "tab:green"}
@@ -103,8 +104,6 @@ def find(cfg: DictConfig, overrides: list[str]) -> Found:
 
 def _bench_file(cfg: DictConfig) -> Path | None:
     """``analysis.bench``, else the newest finished bench run's result; None when there is none."""
-    from cowvla.commands.bench_train import BENCH_FILE
-
     if cfg.analysis.bench is not None:
         path = Path(cfg.analysis.bench)
         if not path.is_file():

@@ -1,7 +1,7 @@
 """No import runs from a lower layer to a higher one (every import statement, also inside functions).
 
     errors, paths  <  artifacts, config, metrics, tokenizers, envs, data, models  <
-    training, tracking, evaluation, policy  <  stages  <  commands, dashboards, analysis  <  cli
+    training, tracking, evaluation, policy  <  stages  <  commands, dashboards, analysis  <  cli, __main__
 
 ``analysis`` and ``cowvla.commands`` share a layer; commands may use analysis's figures, never
 the other way round. The Hydra plugins import nothing of ours.
@@ -22,7 +22,7 @@ LAYERS = {
     "cowvla.training": 2, "cowvla.tracking": 2, "cowvla.evaluation": 2, "cowvla.policy": 2,
     "cowvla.stages": 3,
     "cowvla.commands": 4, "cowvla.dashboards": 4, "analysis": 4,
-    "cowvla.cli": 5,
+    "cowvla.cli": 5, "cowvla.__main__": 5,
 }
 FORBIDDEN = {("analysis", "cowvla.commands"), ("hydra_plugins", "cowvla"), ("hydra_plugins", "analysis")}
 

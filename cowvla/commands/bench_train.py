@@ -52,7 +52,7 @@ DEFAULT_VARIANTS = ("wo_la", "lapa_style", "villa_x_style", "univla_style", "cot
 STAGE_MODULES = {"pretrain": pretrain, "finetune": finetune}
 # Upstream stages trained just enough to exist: their outputs' shapes are what a decoder step sees.
 UPSTREAM = ["tokenizer.vq.optim.steps=2", "lme.optim.steps=2", "lam.optim.steps=2"]
-BENCH_FILE = "bench_train.json"
+BENCH_FILE = throughput.BENCH_FILE
 FLAGS = {"--variants": "a comma-separated list of ablations", "--stages": "pretrain and/or finetune",
          "--steps": "timed steps, an integer >= 1", "--warmup": "warm-up steps, an integer >= 0",
          "--eval-envs": "environments deciding together, an integer >= 0"}

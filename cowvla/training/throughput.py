@@ -25,6 +25,7 @@ import torch
 from cowvla.models.vla.config import LOSS_GROUPS
 from cowvla.models.vla.decoder import IGNORE_INDEX, VLADecoder
 
+BENCH_FILE = "bench_train.json"  # what `cowvla bench train` writes in its run folder
 FLOP_METHOD = (
     "3 x forward (backward = 2 x forward); forward per row of n real tokens = 2 x n x (q,k,v,o + SwiGLU "
     "weights of every layer) + 4 x layers x n^2 x hidden (QK^T and AV, the full square) + 2 x hidden x vocab "
