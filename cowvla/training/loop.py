@@ -143,9 +143,8 @@ def train(
     for step in bar:
         step_began = time.perf_counter()
         batch = next(batches)
-        with autocast:
-            metrics = train_step(losses, batch, params, optimizer, scheduler, optim.grad_clip, step,
-                                 f"{desc}: {{}} at step {step}; stopped, last good checkpoint kept at {ckpt}")
+        metrics = train_step(losses, batch, params, optimizer, scheduler, optim.grad_clip, step, autocast,
+                             f"{desc}: {{}} at step {step}; stopped, last good checkpoint kept at {ckpt}")
         if adversary is not None:
             with autocast:
                 adv = adversary.losses(batch, step)
@@ -187,14 +186,15 @@ def train(
 
 
 def train_step(losses: torch.nn.Module, batch: Batch, params: list[torch.Tensor], optimizer: torch.optim.Optimizer,
-               scheduler: Any, grad_clip: float, step: int, failure: str) -> dict[str, float]:
-    """One optimizer step: forward, finiteness guard, backward, clip, AdamW, schedule.
+               scheduler: Any, grad_clip: float, step: int, autocast: Any, failure: str) -> dict[str, float]:
+    """One optimizer step: forward (under ``autocast``), finiteness guard, backward, clip, AdamW, schedule.
 
     Returns the step's metrics (``loss``, the model's own, ``grad_norm``); raises
     `NonFiniteLossError` with ``failure`` (a format string for the bad value) before any
     weight changes when the loss or the gradient norm is NaN/Inf.
     """
-    loss, metrics = losses(batch, step)
+    with autocast:
+        loss, metrics = losses(batch, step)
     if not torch.isfinite(loss):
         raise NonFiniteLossError(failure.format(f"loss became {loss.item()}"))
     optimizer.zero_grad(set_to_none=True)
