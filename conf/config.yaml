@@ -5,13 +5,13 @@
 #   preset -> model sizes (smoke/cpu/paper).
 defaults:
   - cowvla_schema
-  - benchmark: tabletop
   - tokenizer: default
   - lme: vidtwin
   - lam: none
   - pretrain: default
   - finetune: default
   - eval: default
+  - benchmark: tabletop   # after eval: a benchmark file may set its own evaluation protocol (libero_*)
   - reference: default
   - tracker: wandb_offline
   - paths: default
@@ -25,6 +25,8 @@ experiment: default   # W&B group of a train run (a sweep sets its own name)
 seed: 0
 device: auto          # auto -> cuda when available (bf16 autocast), else cpu (fp32)
 threads: 0
+data:
+  source: null        # an imported dataset (cowvla data import libero ...) for benchmark=libero_*
 stages:
   force: []           # stages to rebuild although their artifact exists, e.g. [finetune] or [latents]
 artifacts:

@@ -1,4 +1,5 @@
 # The built-in LIBERO-shaped tabletop world (cowvla/envs/tabletop) and its splits.
+kind: tabletop
 name: tabletop
 image_size: 64
 fps: 10

@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from cowvla.artifacts import DAMAGE_POLICIES, VERIFY_LEVELS
+from cowvla.benchmarks import benchmark_class
 from cowvla.config.schema import SUITE_NAMES, register_schema
 from cowvla.errors import UserError
 from cowvla.paths import config_dir
@@ -99,6 +100,7 @@ def validate(cfg: DictConfig) -> None:
     the registries that dispatch on them (`cowvla.stages.registry.check_choices`).
     """
     bench, ft, pre = cfg.benchmark, cfg.finetune, cfg.pretrain
+    benchmark_class(bench.kind).check_config(cfg)  # what only the chosen benchmark can judge
     _check(ft.lambda1 >= 0, f"finetune.lambda1={ft.lambda1}: must be >= 0")
     _check(ft.lambda2 >= 0, f"finetune.lambda2={ft.lambda2}: must be >= 0")
     _check(ft.n_keyframes >= 1, f"finetune.n_keyframes={ft.n_keyframes}: N must be >= 1")
@@ -116,12 +118,9 @@ def validate(cfg: DictConfig) -> None:
         _check(name in SUITE_NAMES, f"benchmark.suites: unknown suite {name!r}; expected some of {list(SUITE_NAMES)}")
     for name in cfg.eval.suites:
         _check(name in SUITE_NAMES, f"eval.suites: unknown suite {name!r}; expected some of {list(SUITE_NAMES)}")
-    _check(bench.image_size in (32, 48, 64, 96, 128, 160, 192, 224, 256),
-           f"benchmark.image_size={bench.image_size}: the renderer makes 32..256 in steps of 32 (and 48)")
     _choice("eval.initial_states", cfg.eval.initial_states, ("eval", "validation", "demos"))
     for row in cfg.reference.rows:
         _check(row in ("state_bc", "pixel_bc"), f"reference.rows: unknown reference policy {row!r}; expected some of state_bc, pixel_bc")
-    _check(0.0 <= bench.clutter <= 1.0, f"benchmark.clutter={bench.clutter}: expected 0 (plain table) .. 1 (full clutter)")
     for suite, indices in (bench.task_indices or {}).items():
         _check(suite in SUITE_NAMES, f"benchmark.task_indices: unknown suite {suite!r}; expected some of {list(SUITE_NAMES)}")
         _check(indices is None or (len(indices) > 0 and all(0 <= i < 10 for i in indices)),

@@ -34,21 +34,37 @@ class OptimConf:
 
 @dataclass
 class BenchmarkConf:
-    """The built-in tabletop world and its data splits (stage ``data``)."""
+    """The benchmark (``kind``: a key of `cowvla.benchmarks.BENCHMARKS`) and its data splits (stage ``data``).
 
+    Keys a benchmark does not use stay null (their default here): the tabletop world generates its splits
+    (``*_episodes_per_task`` ... ``clutter``); LIBERO imports them (``data.source``) and runs
+    its simulator with ``views``, ``settle_steps`` and per-suite ``max_steps``.
+    """
+
+    kind: str = MISSING
     name: str = MISSING
     image_size: int = MISSING
     fps: int = MISSING
     suites: list[str] = MISSING
-    video_episodes_per_task: int = MISSING  # action-free robot video (LME and pre-training)
-    play_episodes_per_task: int = MISSING  # extra tasks seen only in action-free video
-    demos_per_task: int = MISSING  # action-labelled demos (co-fine-tuning)
-    generic_videos: int = MISSING  # non-robot moving shapes (LME adaptation study)
-    generic_frames: int = MISSING
-    perturb_prob: float = MISSING  # DART-style perturbations in demos (recoveries)
+    demos_per_task: int = MISSING  # action-labelled demos per task (co-fine-tuning)
     task_indices: Optional[dict[str, list[int]]] = MISSING  # suite -> tasks used; null / a suite absent: all ten
-    clutter: float = MISSING  # background clutter: 1 the full cluttered table, 0 a plain one
     seed: int = MISSING
+    video_episodes_per_task: Optional[int] = None  # action-free robot video (LME and pre-training)
+    play_episodes_per_task: Optional[int] = None  # extra tasks seen only in action-free video
+    generic_videos: Optional[int] = None  # non-robot moving shapes (LME adaptation study)
+    generic_frames: Optional[int] = None
+    perturb_prob: Optional[float] = None  # DART-style perturbations in demos (recoveries)
+    clutter: Optional[float] = None  # background clutter: 1 the full cluttered table, 0 a plain one
+    views: Optional[list[str]] = None  # camera views of every keyframe, the main one first
+    settle_steps: Optional[int] = None  # no-op steps after a reset before the policy acts
+    max_steps: Optional[dict[str, int]] = None  # suite -> step limit of an episode
+
+
+@dataclass
+class DataConf:
+    """Where an imported benchmark's training data lies (``cowvla data import`` writes it)."""
+
+    source: Optional[str] = MISSING  # a LeRobot v3.0 dataset directory; null for a generated benchmark
 
 
 @dataclass
@@ -235,6 +251,7 @@ class CowvlaConf:
     device: str = MISSING  # auto | cpu | cuda
     threads: int = MISSING  # torch threads per process; 0: torch's default (all cores)
     benchmark: BenchmarkConf = field(default_factory=BenchmarkConf)
+    data: DataConf = field(default_factory=DataConf)
     tokenizer: TokenizerConf = field(default_factory=TokenizerConf)
     lme: LMEConf = field(default_factory=LMEConf)
     lam: LAMConf = field(default_factory=LAMConf)

@@ -1,7 +1,8 @@
-"""Closed-loop evaluation on the fixed initial states of the built-in suites.
+"""Closed-loop evaluation on the fixed initial states of a benchmark's suites.
 
-Every task of every requested suite is run from its `eval_seeds`, many episodes batched into
-one `TabletopVecEnv`; an episode ends at success or at its step limit. The result keeps one
+Every task of every requested suite is run from its fixed evaluation initial states, many
+episodes batched into one of the benchmark's environments (`Benchmark.make_env`; the built-in
+tabletop world unless another benchmark is given); an episode ends at success or at its step limit. The result keeps one
 record per episode and aggregates per task, per suite and overall, each with its episode
 count and a Wilson 95 % interval.
 
@@ -10,7 +11,8 @@ Beside success, three measures rank policies whose success is still near the flo
 (whether the gripper ever held the object of the task's first place predicate) and
 ``final_distance`` (table units from each place predicate's object to its region's centre at
 the end, averaged over the task's place predicates). The last two are NaN for a task with no
-place predicate (pressing the button) and left out of their aggregates.
+place predicate (pressing the button), or where the benchmark cannot tell, and left out of
+their aggregates.
 
     result = evaluate(RandomPolicy(0), suites=("goal",), episodes_per_task=20)
     print(result.format_table())
@@ -26,8 +28,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from cowvla.envs.tabletop import SUITES, TabletopVecEnv, TaskSpec, eval_seeds, suite_tasks
-from cowvla.envs.tabletop.world import GOAL_NONE, GOAL_PLACE, goal_centers
+from cowvla.benchmarks import Benchmark, TaskSpec
+from cowvla.benchmarks.tabletop import TabletopBenchmark
 from cowvla.evaluation.policies import Policy, PrivilegedPolicy
 from cowvla.evaluation.stats import mean_interval, wilson_interval
 from cowvla.evaluation.video import write_video
@@ -118,7 +120,7 @@ class EvalResult:
 
 def evaluate(
     policy: Policy,
-    suites: Sequence[str] | str = SUITES,
+    suites: Sequence[str] | str = TabletopBenchmark.suites,
     episodes_per_task: int = 20,
     image_size: int = 64,
     batch_size: int = 100,
@@ -128,40 +130,43 @@ def evaluate(
     initial_states: Mapping[int, Sequence[int]] | None = None,
     task_indices: Mapping[str, Sequence[int]] | None = None,
     clutter: float = 1.0,
+    benchmark: Benchmark | None = None,
 ) -> EvalResult:
     """Run ``policy`` on the fixed evaluation states (or the given ones) of every task of ``suites``.
 
     Parameters:
         policy: a `Policy`; a `PrivilegedPolicy` is also bound to each batch's environment.
         suites: suite names (or one name).
-        episodes_per_task: evaluation seeds per task (the first ``n`` of `eval_seeds`).
+        episodes_per_task: evaluation initial states per task (the first ``n`` of the benchmark's).
         image_size: render size the policy sees.
         batch_size: episodes stepped together.
         video_dir: where rollout mp4s go; needed when ``n_videos > 0``.
         n_videos: how many episodes to save, spread over tasks (first seed of each task first).
         progress: show a tqdm bar over episodes.
-        initial_states: task global index -> initial-state seeds to start from instead of the
-            evaluation seeds (the first ``episodes_per_task`` of each), e.g. the demos' own
+        initial_states: task global index -> initial states to start from instead of the
+            evaluation ones (the first ``episodes_per_task`` of each), e.g. the demos' own
             seeds, to compare a policy on states it was trained from with held-out ones.
         task_indices: suite -> the indices of its tasks to run (a suite not named runs all).
-        clutter: the environments' background clutter (see `TabletopVecEnv`).
+        clutter: the tabletop's background clutter, when no ``benchmark`` is given.
+        benchmark: whose tasks and environments to run; None: the tabletop world at ``clutter``.
     """
+    benchmark = TabletopBenchmark(clutter) if benchmark is None else benchmark
     suites = (suites,) if isinstance(suites, str) else tuple(suites)
     if not suites:
-        raise ValueError(f"no suites to evaluate; expected some of {', '.join(SUITES)}")
+        raise ValueError(f"no suites to evaluate; expected some of {', '.join(benchmark.suites)}")
     if batch_size < 1:
         raise ValueError(f"batch_size {batch_size} must be >= 1")
     if n_videos > 0 and video_dir is None:
         raise ValueError(f"n_videos={n_videos} needs a video_dir to write them to")
-    jobs = [(task, seed, i) for task in suite_tasks(suites, task_indices)
-            for i, seed in enumerate(_seeds(task, episodes_per_task, initial_states))]
+    jobs = [(task, seed, i) for task in benchmark.tasks(suites, task_indices)
+            for i, seed in enumerate(_initial_states(benchmark, task, episodes_per_task, initial_states))]
     filmed = set(sorted(range(len(jobs)), key=lambda j: jobs[j][2])[:n_videos])
     records: list[EpisodeRecord] = []
     with tqdm(total=len(jobs), desc="eval episodes", disable=not progress) as bar:
         for start in range(0, len(jobs), batch_size):
             batch = jobs[start : start + batch_size]
             film = [j - start for j in range(start, start + len(batch)) if j in filmed]
-            outcome = _run_batch(policy, [t for t, _, _ in batch], [s for _, s, _ in batch], image_size, film, clutter)
+            outcome = _run_batch(policy, benchmark, [t for t, _, _ in batch], [s for _, s, _ in batch], image_size, film)
             success, videos = outcome.success, outcome.videos
             for b, (task, seed, _) in enumerate(batch):
                 records.append(EpisodeRecord(task.suite, task.index, task.name, task.global_index, seed, bool(success[b]),
@@ -175,9 +180,9 @@ def evaluate(
     return EvalResult(records)
 
 
-def _seeds(task: TaskSpec, n: int, initial_states: Mapping[int, Sequence[int]] | None) -> list[int]:
+def _initial_states(benchmark: Benchmark, task: TaskSpec, n: int, initial_states: Mapping[int, Sequence] | None) -> list:
     if initial_states is None:
-        return eval_seeds(task.suite, task.index, n)
+        return benchmark.initial_states(task, n)
     seeds = list(initial_states.get(task.global_index, ()))
     if len(seeds) < n:
         raise ValueError(f"task {task.suite}/{task.name} has {len(seeds)} given initial states; expected at least {n}")
@@ -196,32 +201,21 @@ class _BatchOutcome:
     videos: dict[int, np.ndarray]
 
 
-def _run_batch(policy: Policy, tasks: list[TaskSpec], seeds: list[int], image_size: int, film: list[int],
-               clutter: float) -> _BatchOutcome:
-    env = TabletopVecEnv(tasks, image_size, clutter)
-    obs = env.reset(seeds)
+def _run_batch(policy: Policy, benchmark: Benchmark, tasks: list[TaskSpec], states: list, image_size: int,
+               film: list[int]) -> _BatchOutcome:
+    env = benchmark.make_env(tasks, image_size)
+    obs = env.reset(states)
     if isinstance(policy, PrivilegedPolicy):
         policy.bind(env)
     policy.reset(tasks)
-    rows = np.arange(env.num_envs)
-    place = env.goals.kind == GOAL_PLACE  # (B, G)
-    has_place = place.any(1)
-    target = env.goals.obj[rows, place.argmax(1)]  # object of the first place predicate
-    grasped = np.zeros(env.num_envs, dtype=bool)
     frames = {b: [obs.image[b]] for b in film}
     done = env.done
     while not done.all():
         running = ~done
         obs, success, done = env.step(policy.act(obs))
-        grasped |= running & (env.state.held == target)
         for b in film:
             if running[b]:
                 frames[b].append(obs.image[b])
-    used = env.goals.kind != GOAL_NONE
-    progress = (env.goal_status() & used).sum(1) / np.maximum(used.sum(1), 1)
-    placed_pos = env.state.obj_pos[rows[:, None], env.goals.obj]  # (B, G, 2)
-    distance = np.linalg.norm(placed_pos - goal_centers(env.state, env.goals), axis=2)
-    with np.errstate(invalid="ignore"):
-        final_distance = np.where(has_place, (distance * place).sum(1) / np.maximum(place.sum(1), 1), np.nan)
-    return _BatchOutcome(env.success, obs.step, progress, np.where(has_place, grasped.astype(float), np.nan),
-                         final_distance, {b: np.stack(f) for b, f in frames.items()})
+    measures = env.measures()
+    return _BatchOutcome(env.success, obs.step, measures["progress"], measures["grasped_target"],
+                         measures["final_distance"], {b: np.stack(f) for b, f in frames.items()})

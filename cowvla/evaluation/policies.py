@@ -1,7 +1,8 @@
 """The policy contract of the evaluator, and the reference policies.
 
 LeRobot-style: ``reset(tasks)`` at the start of a batch of episodes, then ``act(obs)`` every
-step, returning ``(B, ACTION_DIM)`` actions; a chunked policy keeps its own action queue.
+step, returning ``(B, action_dim)`` actions; a chunked policy keeps its own action queue.
+Tasks and observations are the benchmark contract's (`cowvla.benchmarks`).
 A policy that reads the simulator's true state (the scripted expert) additionally has
 ``bind(env)``: the evaluator hands it the environment before ``reset``. Learned policies never
 get that channel, so they cannot peek by accident.
@@ -15,8 +16,9 @@ from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+from cowvla.benchmarks import Observation, TaskSpec
 from cowvla.data.episode import Episode
-from cowvla.envs.tabletop import ACTION_DIM, Observation, ScriptedExpert, TabletopVecEnv, TaskSpec
+from cowvla.envs.tabletop import ACTION_DIM, ScriptedExpert, TabletopVecEnv
 from cowvla.envs.tabletop.collect import STOP_ACTION
 
 if TYPE_CHECKING:
@@ -29,7 +31,7 @@ class Policy(Protocol):
         """Start new episodes, one per task (the batch's environments, in order)."""
 
     def act(self, obs: Observation) -> np.ndarray:
-        """``(B, ACTION_DIM)`` actions in [-1, 1] for the current observations."""
+        """``(B, action_dim)`` actions in [-1, 1] for the current observations."""
 
 
 @runtime_checkable
@@ -54,7 +56,7 @@ class ReadsEnvironment:
 
 
 class ScriptedPolicy(ReadsEnvironment):
-    """The scripted expert as a policy (privileged: it reads the environment's state).
+    """The tabletop's scripted expert as a policy (privileged: it reads the environment's state).
 
     Parameters:
         seed, noise, perturb_prob, perturb_scale: as for `ScriptedExpert`; the *executed*
@@ -122,17 +124,18 @@ class RandomPolicy:
 
     Parameters:
         seed: seeds the action stream.
+        action_dim: the benchmark's action size.
     """
 
-    def __init__(self, seed: int = 0):
+    def __init__(self, seed: int = 0, action_dim: int = ACTION_DIM):
         self._rng = np.random.default_rng(seed)
-        self._n = 0
+        self._n, self._dim = 0, action_dim
 
     def reset(self, tasks: Sequence[TaskSpec]) -> None:
         self._n = len(tasks)
 
     def act(self, obs: Observation) -> np.ndarray:
-        return self._rng.uniform(-1.0, 1.0, (self._n, ACTION_DIM)).astype(np.float32)
+        return self._rng.uniform(-1.0, 1.0, (self._n, self._dim)).astype(np.float32)
 
 
 class ReplayPolicy:
@@ -144,9 +147,11 @@ class ReplayPolicy:
 
     Parameters:
         episodes: action-labelled episodes; every evaluated task needs at least one.
+        idle_action: what to send past a demo's end (the benchmark's `idle_action`).
     """
 
-    def __init__(self, episodes: Sequence[Episode]):
+    def __init__(self, episodes: Sequence[Episode], idle_action: np.ndarray = STOP_ACTION):
+        self._idle = np.asarray(idle_action, dtype=np.float32)
         self._demos: dict[int, list[np.ndarray]] = defaultdict(list)
         for e in episodes:
             if e.actions is None:
@@ -165,4 +170,4 @@ class ReplayPolicy:
             self._next[task.global_index] += 1
 
     def act(self, obs: Observation) -> np.ndarray:
-        return np.stack([plan[t] if t < len(plan) else STOP_ACTION for plan, t in zip(self._plans, obs.step.tolist())])
+        return np.stack([plan[t] if t < len(plan) else self._idle for plan, t in zip(self._plans, obs.step.tolist())])

@@ -27,19 +27,19 @@ class LearningCurve:
         suites: suites evaluated.
         episodes_per_task: evaluation states per task at each point.
         image_size: render size.
-        task_indices, clutter: the benchmark's task subset and background clutter (see `evaluate`).
+        task_indices, clutter, benchmark: the task subset, and the benchmark (see `evaluate`).
         every: steps between points; a call at another step does nothing.
         path: the CSV (rows already there, from before a resume, are kept).
         tracker: a run tracker or None.
     """
 
     def __init__(self, policy: VLAPolicy, suites: list[str], episodes_per_task: int, image_size: int, every: int,
-                 path: Path, tracker=None, task_indices=None, clutter: float = 1.0):
+                 path: Path, tracker=None, task_indices=None, clutter: float = 1.0, benchmark=None):
         if every < 1 or episodes_per_task < 1:
             raise ValueError(f"curve every={every} and episodes_per_task={episodes_per_task} must be >= 1")
         self.policy, self.suites, self.episodes_per_task, self.image_size = policy, list(suites), episodes_per_task, image_size
         self.every, self.path, self.tracker = every, path, tracker
-        self.task_indices, self.clutter = task_indices, clutter
+        self.task_indices, self.clutter, self.benchmark = task_indices, clutter, benchmark
 
     def __call__(self, step: int, force: bool = False) -> None:
         if step % self.every and not force:
@@ -50,7 +50,7 @@ class LearningCurve:
         self.policy.reset_decode_stats()
         try:
             result = evaluate(self.policy, self.suites, self.episodes_per_task, self.image_size, progress=False,
-                              task_indices=self.task_indices, clutter=self.clutter)
+                              task_indices=self.task_indices, clutter=self.clutter, benchmark=self.benchmark)
         finally:
             decoder.train(was_training)
         average = result.average()

@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import torch
 
-from cowvla.envs.tabletop import Observation, TaskSpec
+from cowvla.benchmarks import Observation, TaskSpec
 from cowvla.evaluation.policies import ReadsEnvironment
 from cowvla.models.reference import PixelBC, StateBC
 from cowvla.models.reference.instruction import pad_text

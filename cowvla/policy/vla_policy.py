@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from cowvla.data.frames import to_tensor
-from cowvla.envs.tabletop import Observation, TaskSpec
+from cowvla.benchmarks import Observation, TaskSpec
 from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.generation import generate_action_chunks
 from cowvla.models.vla.sequences import build_action_prompt

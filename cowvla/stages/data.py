@@ -1,59 +1,53 @@
-"""Stage ``data``: generate the built-in benchmark's splits in LeRobot v3.0 format.
+"""Stage ``data``: the benchmark's training splits in LeRobot v3.0 format, and the text tokenizer.
 
-Splits (paper setting): ``video`` — action-free expert episodes of every task plus extra play
-tasks (extractor and pre-training); ``demos`` — a few action-labelled demos per task with
-DART-style perturbations (co-fine-tuning); ``generic`` — non-robot moving shapes (extractor
-adaptation, Table 5). Also trains the instruction tokenizer on the splits' instructions.
+Splits (paper setting): ``video`` — action-free episodes (extractor and pre-training);
+``demos`` — action-labelled demos (co-fine-tuning); ``generic`` — non-robot moving shapes
+(extractor adaptation, Table 5). Where they come from is the benchmark's business
+(`Benchmark.training_data`): the tabletop world generates them, LIBERO reads an imported
+dataset (``data.source``). Also trains the instruction tokenizer on the splits' instructions.
 
     cowvla data generate preset=smoke
 """
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 from pathlib import Path
 
 from omegaconf import DictConfig
 
-from cowvla.data.lerobot import write_dataset
-from cowvla.envs.tabletop import collect_episodes, generic_videos, play_tasks, suite_tasks
+from cowvla.benchmarks import get_benchmark
+from cowvla.benchmarks.tabletop import split_seed
+from cowvla.data.lerobot import INFO_PATH, write_dataset
 from cowvla.stages.base import StageContext, plain
 from cowvla.tokenizers.text import TextTokenizer
 
 SPLITS = ("video", "demos", "generic")
 TEXT_TOKENIZER_DIR = "text_tokenizer"
 
-
-def split_seed(benchmark_seed: int, split: str) -> int:
-    """The collection seed of a split; distinct per split so demos never replay a video episode."""
-    return benchmark_seed * 1000 + {"video": 1, "play": 2, "demos": 3, "generic": 4}[split]
+__all__ = ["SPLITS", "TEXT_TOKENIZER_DIR", "build", "config_slice", "split_seed"]
 
 
 def config_slice(cfg: DictConfig) -> dict:
-    return {"benchmark": plain(cfg.benchmark), "text": plain(cfg.tokenizer.text)}
+    out = {"benchmark": plain(cfg.benchmark), "text": plain(cfg.tokenizer.text)}
+    if cfg.data.source is not None:  # an imported dataset: its own description, not where it lies, is the key
+        info = Path(cfg.data.source) / INFO_PATH
+        out["source"] = hashlib.sha256(info.read_bytes()).hexdigest() if info.is_file() else str(cfg.data.source)
+    return out
 
 
 def build(ctx: StageContext, out: Path) -> dict:
-    bench = ctx.cfg.benchmark
-    tasks = suite_tasks(list(bench.suites), plain(bench.task_indices))
-    video = collect_episodes(tasks, bench.video_episodes_per_task, seed=split_seed(bench.seed, "video"),
-                             image_size=bench.image_size, clutter=bench.clutter)
-    video += collect_episodes(play_tasks(), bench.play_episodes_per_task, seed=split_seed(bench.seed, "play"),
-                              image_size=bench.image_size, clutter=bench.clutter)
-    for episode in video:
-        episode.actions = None  # action-free video, as in the paper's pre-training data
-    demos = collect_episodes(tasks, bench.demos_per_task, seed=split_seed(bench.seed, "demos"),
-                             image_size=bench.image_size, perturb_prob=bench.perturb_prob, clutter=bench.clutter)
-    generic = generic_videos(bench.generic_videos, bench.generic_frames, bench.image_size, seed=split_seed(bench.seed, "generic"))
+    data = get_benchmark(ctx.cfg.benchmark).training_data(ctx.cfg)
     metrics = {}
-    for name, episodes in zip(SPLITS, (video, demos, generic)):
+    for name in SPLITS:
+        episodes = data.splits[name]
         shutil.rmtree(out / name, ignore_errors=True)  # what a killed or disk-full earlier attempt left
-        write_dataset(out / name, episodes, fps=bench.fps)
+        write_dataset(out / name, episodes, fps=data.fps, robot_type=data.robot_type)
         metrics[f"{name}/episodes"] = len(episodes)
         metrics[f"{name}/frames"] = sum(e.length for e in episodes)
-    metrics["demos/expert_success"] = sum(e.success for e in demos) / max(1, len(demos))
-    instructions = sorted({e.instruction for e in video + demos} | {p for t in tasks for p in t.paraphrases})
-    text = TextTokenizer.fit(instructions, vocab_size=ctx.cfg.tokenizer.text.vocab_size)
+    metrics.update(data.metrics)
+    text = TextTokenizer.fit(data.instructions, vocab_size=ctx.cfg.tokenizer.text.vocab_size)
     text.save(out / TEXT_TOKENIZER_DIR)
     metrics["text/vocab_size"] = text.vocab_size
     return metrics

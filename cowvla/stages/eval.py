@@ -25,8 +25,8 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact
+from cowvla.benchmarks import get_benchmark
 from cowvla.data.lerobot import LeRobotDataset
-from cowvla.envs.tabletop import suite_tasks, validation_seeds
 from cowvla.evaluation import ExpertChunkPolicy, Policy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR
@@ -49,6 +49,8 @@ def checkpoint(cfg: DictConfig) -> Artifact:
 def config_slice(cfg: DictConfig) -> dict:
     out = {"eval": plain(cfg.eval), "image_size": cfg.benchmark.image_size, "seed": cfg.seed,
            "task_indices": plain(cfg.benchmark.task_indices), "clutter": cfg.benchmark.clutter}
+    if cfg.benchmark.kind != "tabletop":
+        out["benchmark"] = plain(cfg.benchmark)
     if cfg.eval.policy == "checkpoint" and cfg.eval.checkpoint is not None:
         out["eval"] = {**out["eval"], "checkpoint": None}  # the artifact's key, not its path, identifies it
         out["checkpoint_key"] = checkpoint(cfg).key
@@ -70,7 +72,8 @@ def _expert_chunks(ctx: StageContext) -> Policy:
 
 def _replay(ctx: StageContext) -> Policy:
     demos = LeRobotDataset(ctx.input_path("data") / "demos")
-    return ReplayPolicy([demos.episode(i) for i in range(demos.num_episodes)])
+    idle = get_benchmark(ctx.cfg.benchmark).idle_action()
+    return ReplayPolicy([demos.episode(i) for i in range(demos.num_episodes)], idle)
 
 
 def _checkpoint(ctx: StageContext) -> Policy:
@@ -85,7 +88,7 @@ POLICIES: dict[str, EvalPolicy] = {
     "checkpoint": EvalPolicy(_checkpoint, lambda cfg: ["finetune"] if cfg.eval.checkpoint is None else []),
     "scripted": EvalPolicy(lambda ctx: ScriptedPolicy(seed=ctx.cfg.seed)),
     "expert_chunks": EvalPolicy(_expert_chunks, lambda cfg: ["fast"]),
-    "random": EvalPolicy(lambda ctx: RandomPolicy(seed=ctx.cfg.seed)),
+    "random": EvalPolicy(lambda ctx: RandomPolicy(seed=ctx.cfg.seed, action_dim=get_benchmark(ctx.cfg.benchmark).action_dim)),
     "replay": EvalPolicy(_replay, lambda cfg: ["data"]),
     "state_bc": EvalPolicy(lambda ctx: load_reference_policy(ctx, "state_bc"), lambda cfg: ["data", "state_bc"]),
     "pixel_bc": EvalPolicy(lambda ctx: load_reference_policy(ctx, "pixel_bc"), lambda cfg: ["data", "pixel_bc"]),
@@ -98,17 +101,18 @@ def make_policy(ctx: StageContext) -> Policy:
 
 def build(ctx: StageContext, out: Path) -> dict:
     ev = ctx.cfg.eval
+    benchmark = get_benchmark(ctx.cfg.benchmark)
     policy = make_policy(ctx)
     task_indices = plain(ctx.cfg.benchmark.task_indices)
     initial_states = None
     if ev.initial_states == "demos":
         initial_states = LeRobotDataset(ctx.input_path("data") / "demos").seeds_by_task()
     elif ev.initial_states == "validation":
-        initial_states = {t.global_index: validation_seeds(t.suite, t.index, ev.episodes_per_task)
-                          for t in suite_tasks(list(ev.suites), task_indices)}
+        initial_states = {t.global_index: benchmark.initial_states(t, ev.episodes_per_task, "validation")
+                          for t in benchmark.tasks(list(ev.suites), task_indices)}
     result = evaluate(policy, list(ev.suites), ev.episodes_per_task, ctx.cfg.benchmark.image_size, ev.batch_size,
                       video_dir=out / "videos", n_videos=ev.n_videos, initial_states=initial_states,
-                      task_indices=task_indices, clutter=ctx.cfg.benchmark.clutter)
+                      task_indices=task_indices, benchmark=benchmark)
     summary = result.summary()
     if hasattr(policy, "decode_stats"):
         summary["decoding"] = policy.decode_stats

@@ -19,6 +19,7 @@ import torch
 from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact
+from cowvla.benchmarks import get_benchmark
 from cowvla.data.frames import SplitFrames, load_split
 from cowvla.data.samplers import keyframe_windows
 from cowvla.models.vla.sequences import build_finetune
@@ -150,7 +151,7 @@ def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> Learn
                        ft.use_query)
     return LearningCurve(policy, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
                          ft.curve_every, out / CURVE_FILE, ctx.tracker, plain(cfg.benchmark.task_indices),
-                         cfg.benchmark.clutter)
+                         benchmark=get_benchmark(cfg.benchmark))
 
 
 def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:

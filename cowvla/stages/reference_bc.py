@@ -18,9 +18,9 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from cowvla.benchmarks import get_benchmark
 from cowvla.data.frames import SplitFrames, to_tensor
 from cowvla.data.lerobot import ENV_STATE_KEY, LeRobotDataset
-from cowvla.envs.tabletop import ACTION_DIM
 from cowvla.errors import UserError
 from cowvla.models.reference import PixelBC, PixelBCConfig, StateBC, StateBCConfig
 from cowvla.models.reference.instruction import pad_text
@@ -92,7 +92,7 @@ def build_state_bc(ctx: StageContext, out: Path) -> dict:
                         "privileged state (regenerate the data with `cowvla data generate`)")
     states = torch.from_numpy(np.concatenate([demos.environment_state(e) for e in range(demos.num_episodes)]))
     cfg = ctx.cfg.reference.state_bc
-    model = StateBC(StateBCConfig(chunk_len=ctx.cfg.finetune.chunk_len, action_dim=ACTION_DIM,
+    model = StateBC(StateBCConfig(chunk_len=ctx.cfg.finetune.chunk_len, action_dim=get_benchmark(ctx.cfg.benchmark).action_dim,
                                   text_vocab=text.tokenizer.vocab_size, state_dim=states.shape[1],
                                   **{k: v for k, v in plain(cfg).items() if k != "optim"}))
     return _fit(ctx, out, model, lambda idx: states[idx], text_ids, targets, cfg.optim, augment=False, desc="state_bc")
@@ -102,7 +102,7 @@ def build_pixel_bc(ctx: StageContext, out: Path) -> dict:
     demos, text, text_ids, targets = _demo_table(ctx)
     frames = torch.from_numpy(SplitFrames(demos).frames)  # (N, H, W, 3) uint8
     cfg = ctx.cfg.reference.pixel_bc
-    model = PixelBC(PixelBCConfig(chunk_len=ctx.cfg.finetune.chunk_len, action_dim=ACTION_DIM,
+    model = PixelBC(PixelBCConfig(chunk_len=ctx.cfg.finetune.chunk_len, action_dim=get_benchmark(ctx.cfg.benchmark).action_dim,
                                   text_vocab=text.tokenizer.vocab_size, image_size=ctx.cfg.benchmark.image_size,
                                   **{k: v for k, v in plain(cfg).items() if k != "optim"}))
     return _fit(ctx, out, model, lambda idx: to_tensor(frames[idx].numpy()), text_ids, targets, cfg.optim,

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from cowvla.benchmarks.base import TaskSpec
 from cowvla.envs.tabletop.catalog import OBJECT_NAMES, RECEPTACLE_PREPOSITION, TABLE_REGION_PHRASE
 
 SUITES = ("spatial", "object", "goal", "long")
@@ -37,29 +38,6 @@ _SELECTOR_PHRASES = {
     "back": ("{o} at the back", "back-most {o}", "{o} furthest from the robot"),
     "center": ("{o} in the middle", "most central {o}", "{o} nearest the centre of the table"),
 }
-
-
-@dataclass(frozen=True)
-class TaskSpec:
-    """A benchmark task as policies and datasets see it.
-
-    Parameters:
-        suite: ``spatial``/``object``/``goal``/``long`` or ``play``.
-        index: position in its suite (0-9 for the benchmark suites).
-        name: short stable snake-case name.
-        instruction: the canonical instruction.
-        paraphrases: 2 alternative wordings of the instruction.
-        max_steps: step limit of an episode.
-        global_index: unique across all suites and play tasks (the dataset's task id).
-    """
-
-    suite: str
-    index: int
-    name: str
-    instruction: str
-    paraphrases: tuple[str, ...]
-    max_steps: int
-    global_index: int
 
 
 @dataclass(frozen=True)
