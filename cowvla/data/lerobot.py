@@ -9,7 +9,8 @@ On-disk layout (conventions of lerobot 0.4, ``lerobot/datasets/utils.py``)::
     data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet   frames, one row group per episode
 
 Frames are the image feature ``observation.image``: PNG bytes in a ``struct<bytes, path>`` column,
-as LeRobot embeds image features, so they round-trip bit-exactly. ``action`` (absent for
+as LeRobot embeds image features, so they round-trip bit-exactly; further camera views
+(`Episode.views`) are image features ``observation.images.<name>`` stored the same way. ``action`` (absent for
 action-free video: a dataset is all-actions or no-actions), ``observation.state`` (the
 end-effector position) and ``observation.environment_state`` (the simulator's privileged state,
 when recorded) are fixed-size float32 lists. Data files roll over to the next file
@@ -61,6 +62,7 @@ DEFAULT_DATA_FILE_SIZE_IN_MB = 100
 DEFAULT_VIDEO_FILE_SIZE_IN_MB = 500
 
 IMAGE_KEY = "observation.image"
+VIEW_PREFIX = "observation.images."  # + a view name: further camera views (LeRobot's multi-camera naming)
 ACTION_KEY = "action"
 STATE_KEY = "observation.state"
 ENV_STATE_KEY = "observation.environment_state"
@@ -90,6 +92,7 @@ def write_dataset(
     fps: int,
     robot_type: str = "cowvla_tabletop",
     progress: bool = True,
+    state_names: list[str] | None = None,
     data_file_size_mb: float = DEFAULT_DATA_FILE_SIZE_IN_MB,
     chunks_size: int = DEFAULT_CHUNKS_SIZE,
 ) -> Path:
@@ -102,6 +105,8 @@ def write_dataset(
         fps: frames per second; ``timestamp = frame_index / fps``.
         robot_type: ``robot_type`` of ``meta/info.json``.
         progress: show a progress bar over episodes.
+        state_names: names of the ``observation.state`` dimensions; None: ``ee_x, ee_y`` for the
+            tabletop's 2-D end-effector position, unnamed otherwise.
         data_file_size_mb: a data file takes no further episode once it holds this many MB.
         chunks_size: data files per ``chunk-XXX`` directory.
     """
@@ -111,7 +116,7 @@ def write_dataset(
         raise DatasetError(f"{root}: directory is not empty, expected a new or empty dataset directory")
     tasks = _task_table(episodes)
     task_of = {task: i for i, task in enumerate(tasks)}
-    features = _features(episodes[0], fps)
+    features = _features(episodes[0], fps, state_names)
     schema = _data_schema(features)
 
     rows, image_stats = _write_data(root, episodes, fps, task_of, schema, progress, data_file_size_mb, chunks_size)
@@ -147,13 +152,17 @@ def _check_episodes(episodes: list[Episode], fps: int) -> None:
     if fps <= 0:
         raise DatasetError(f"fps: expected a positive integer, got {fps}")
     first = episodes[0]
-    widths = {"actions": None if first.actions is None else first.actions.shape[-1], "ee_pos": 2,
+    widths = {"actions": None if first.actions is None else first.actions.shape[-1],
+              "ee_pos": None if first.ee_pos is None else first.ee_pos.shape[-1],
               "env_state": None if first.env_state is None else first.env_state.shape[-1]}
     for i, episode in enumerate(episodes):
         if episode.length == 0:
             raise DatasetError(f"episodes[{i}].frames: expected at least one frame")
         if episode.frames.shape[1:] != first.frames.shape[1:]:
             raise DatasetError(f"episodes[{i}].frames: expected frame shape {first.frames.shape[1:]}, got {episode.frames.shape[1:]}")
+        if {k: v.shape[1:] for k, v in episode.views.items()} != {k: v.shape[1:] for k, v in first.views.items()}:
+            raise DatasetError(f"episodes[{i}].views: expected the views and frame shapes of episodes[0], "
+                               f"{ {k: v.shape[1:] for k, v in first.views.items()} }")
         for name, width in widths.items():
             value = getattr(episode, name)
             if (value is None) != (getattr(first, name) is None):
@@ -174,12 +183,21 @@ def _task_table(episodes: list[Episode]) -> list[str]:
     return sorted(first_id, key=lambda task: (first_id[task], task))
 
 
-def _features(episode: Episode, fps: int) -> dict:
-    features = {
-        IMAGE_KEY: {"dtype": "image", "shape": list(episode.frames.shape[1:]), "names": ["height", "width", "channels"]},
-    }
+def _image_keys(episode: Episode) -> dict[str, np.ndarray]:
+    """Image feature key -> that view's frames, the main view first."""
+    return {IMAGE_KEY: episode.frames, **{VIEW_PREFIX + name: frames for name, frames in episode.views.items()}}
+
+
+def _features(episode: Episode, fps: int, state_names: list[str] | None) -> dict:
+    features = {key: {"dtype": "image", "shape": list(frames.shape[1:]), "names": ["height", "width", "channels"]}
+                for key, frames in _image_keys(episode).items()}
     if episode.ee_pos is not None:
-        features[STATE_KEY] = {"dtype": "float32", "shape": [2], "names": ["ee_x", "ee_y"]}
+        dim = episode.ee_pos.shape[1]
+        if state_names is None:
+            state_names = ["ee_x", "ee_y"] if dim == 2 else None
+        elif len(state_names) != dim:
+            raise DatasetError(f"state_names: {len(state_names)} names for a {dim}-dimensional observation.state")
+        features[STATE_KEY] = {"dtype": "float32", "shape": [dim], "names": state_names}
     if episode.env_state is not None:
         dim = episode.env_state.shape[1]
         features[ENV_STATE_KEY] = {"dtype": "float32", "shape": [dim], "names": None}
@@ -213,9 +231,9 @@ def _write_data(
     progress: bool,
     data_file_size_mb: float,
     chunks_size: int,
-) -> tuple[list[dict], ImageStats]:
+) -> tuple[list[dict], dict[str, ImageStats]]:
     """Write the data files, one row group per episode; return the episode rows and image statistics."""
-    rows, image_stats = [], ImageStats()
+    rows, image_stats = [], {key: ImageStats() for key in _image_keys(episodes[0])}
     chunk_index = file_index = 0
     writer, file_bytes, from_index = None, 0, 0
     try:
@@ -231,7 +249,8 @@ def _write_data(
             table = _episode_table(episode, episode_index, from_index, task_of[episode.instruction], fps, schema)
             writer.write_table(table)
             file_bytes += table.nbytes
-            image_stats.update(episode.frames)
+            for key, frames in _image_keys(episode).items():
+                image_stats[key].update(frames)
             rows.append(_episode_row(episode, episode_index, from_index, chunk_index, file_index))
             from_index += episode.length
     finally:
@@ -253,10 +272,12 @@ def _episode_table(
     n = episode.length
     frame_index = np.arange(n, dtype=np.int64)
     columns = {
-        IMAGE_KEY: pa.StructArray.from_arrays(
-            [pa.array([_encode_png(f) for f in episode.frames], pa.binary()), pa.nulls(n, pa.string())],
-            names=["bytes", "path"],
-        ),
+        key: pa.StructArray.from_arrays(
+            [pa.array([_encode_png(f) for f in frames], pa.binary()), pa.nulls(n, pa.string())], names=["bytes", "path"],
+        )
+        for key, frames in _image_keys(episode).items()
+    }
+    columns |= {
         "timestamp": pa.array((frame_index / fps).astype(np.float32)),
         "frame_index": pa.array(frame_index),
         "episode_index": pa.array(np.full(n, episode_index, dtype=np.int64)),
@@ -296,7 +317,7 @@ def _next_file(chunk_index: int, file_index: int, chunks_size: int) -> tuple[int
     return chunk_index, file_index + 1
 
 
-def _dataset_stats(episodes: list[Episode], fps: int, task_of: dict[str, int], image_stats: ImageStats) -> dict:
+def _dataset_stats(episodes: list[Episode], fps: int, task_of: dict[str, int], image_stats: dict[str, ImageStats]) -> dict:
     frame_index = np.concatenate([np.arange(e.length) for e in episodes])
     columns = {
         "timestamp": frame_index / fps,
@@ -305,7 +326,7 @@ def _dataset_stats(episodes: list[Episode], fps: int, task_of: dict[str, int], i
         "index": np.arange(len(frame_index)),
         "task_index": np.concatenate([np.full(e.length, task_of[e.instruction]) for e in episodes]),
     }
-    stats = {IMAGE_KEY: image_stats.result()}
+    stats = {key: stats.result() for key, stats in image_stats.items()}
     for key, name in ((ACTION_KEY, "actions"), (STATE_KEY, "ee_pos"), (ENV_STATE_KEY, "env_state")):
         if getattr(episodes[0], name) is not None:
             stats[key] = numeric_stats(np.concatenate([getattr(e, name).astype(np.float32) for e in episodes]))
@@ -349,6 +370,9 @@ class LeRobotDataset:
         self.features: dict = self.info["features"]
         self.image_key = _image_key(self.features, image_key, self.root / INFO_PATH)
         self.image_shape = tuple(self.features[self.image_key]["shape"])
+        # further camera views: image features named observation.images.<name>, besides the main one
+        self.view_names = [key[len(VIEW_PREFIX):] for key, feature in self.features.items()
+                           if key.startswith(VIEW_PREFIX) and key != self.image_key and feature.get("dtype") == "image"]
         self.tasks = _load_tasks(self.root)
         self._episodes = _load_episodes(self.root, self._video_keys(), int(self.info["total_episodes"]))
         self.stats = _load_stats(self.root)
@@ -384,6 +408,8 @@ class LeRobotDataset:
             env_state=self.environment_state(episode_index).copy() if ENV_STATE_KEY in self.features else None,
             success=bool(row.get("success", False)),
             seed=int(row.get("seed", 0)),
+            views={name: self.frames(episode_index, np.arange(self.episode_lengths[episode_index]), view=name)
+                   for name in self.view_names},
         )
 
     def seeds_by_task(self) -> dict[int, list[int]]:
@@ -395,19 +421,24 @@ class LeRobotDataset:
             out.setdefault(task, []).append(int(seed))
         return out
 
-    def frames(self, episode_index: int, indices: np.ndarray | list[int]) -> np.ndarray:
+    def frames(self, episode_index: int, indices: np.ndarray | list[int], view: str | None = None) -> np.ndarray:
         """Frames ``(k, H, W, 3)`` uint8 at positions ``indices`` (any order, repeats allowed) of an episode.
 
         Only the row groups holding those frames are read and only the requested frames decoded.
+        ``view`` names one of `view_names` (a further camera); None reads the main image.
         """
+        if view is not None and view not in self.view_names:
+            raise DatasetError(f"{self.root / INFO_PATH}: no camera view {view!r}; expected one of {self.view_names}")
         self._check_episode_index(episode_index)
         indices = np.asarray(indices, dtype=np.int64).reshape(-1)
         length = self.episode_lengths[episode_index]
         if len(indices) == 0 or indices.min() < 0 or indices.max() >= length:
             raise IndexError(f"episode {episode_index}: frame indices must be non-empty and in [0, {length}), got {indices.tolist()}")
+        if view is not None:
+            return self._image_frames(episode_index, indices, VIEW_PREFIX + view)
         if self.features[self.image_key]["dtype"] == "video":
             return self._video_frames(episode_index, indices)
-        return self._image_frames(episode_index, indices)
+        return self._image_frames(episode_index, indices, self.image_key)
 
     def actions(self, episode_index: int) -> np.ndarray:
         """``(T, A)`` float32 actions of an episode (read-only, cached)."""
@@ -471,21 +502,21 @@ class LeRobotDataset:
         template = self.info.get("video_path") or VIDEO_PATH
         return self.root / template.format(video_key=key, chunk_index=int(chunk_index), file_index=int(file_index))
 
-    def _image_frames(self, episode_index: int, indices: np.ndarray) -> np.ndarray:
-        location = self._locations[episode_index]
+    def _image_frames(self, episode_index: int, indices: np.ndarray, key: str) -> np.ndarray:
+        location, shape = self._locations[episode_index], tuple(self.features[key]["shape"])
         rows = location.start + indices
         starts = location.row_group_starts
         first, last = np.searchsorted(starts, [rows.min(), rows.max()], side="right") - 1
-        table = pq.ParquetFile(location.path).read_row_groups(range(first, last + 1), columns=[self.image_key])
-        encoded = table.column(self.image_key).combine_chunks().field("bytes").take(pa.array(rows - starts[first]))
-        out = np.empty((len(rows), *self.image_shape), dtype=np.uint8)
+        table = pq.ParquetFile(location.path).read_row_groups(range(first, last + 1), columns=[key])
+        encoded = table.column(key).combine_chunks().field("bytes").take(pa.array(rows - starts[first]))
+        out = np.empty((len(rows), *shape), dtype=np.uint8)
         for i, (row, data) in enumerate(zip(rows, encoded.to_pylist())):
             if data is None:
-                raise DatasetError(f"{location.path}: '{self.image_key}' row {row} has no embedded image bytes")
+                raise DatasetError(f"{location.path}: '{key}' row {row} has no embedded image bytes")
             image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-            if image is None or image.shape != self.image_shape:
+            if image is None or image.shape != shape:
                 shape = None if image is None else image.shape
-                raise DatasetError(f"{location.path}: '{self.image_key}' row {row} decodes to {shape}, expected {self.image_shape}")
+                raise DatasetError(f"{location.path}: '{key}' row {row} decodes to {shape}, expected {shape}")
             out[i] = image[..., ::-1]  # OpenCV decodes to BGR
         return out
 

@@ -18,6 +18,7 @@ from cowvla.data.lerobot import write_dataset
 from cowvla.paths import sweeps_dir
 from tests.conftest import REPO
 from tests.data.conftest import synthetic_episode
+from tests.data.libero_files import write_libero_file
 
 # A broken sweep file per name, for rows that point COWVLA_SWEEPS_DIR at them.
 BAD_SWEEPS = {
@@ -62,6 +63,31 @@ def _lerobot_truncated(folder: Path, part: str) -> Path:
     path = next(folder.glob(f"{part}/**/*.parquet" if part != "meta" else "meta/tasks.parquet"))
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     return folder
+
+
+def _libero(folder: Path, flaw: str) -> Path:
+    """A LIBERO demo file (two demos) with one flaw: a deleted key, a group missing, an instruction missing, a short array."""
+    import h5py
+
+    path = write_libero_file(folder, "put the bowl on the plate")
+    with h5py.File(path, "r+") as f:
+        if flaw == "no_wrist":
+            del f["data/demo_1/obs/eye_in_hand_rgb"]
+        elif flaw == "no_data":
+            f.move("data", "demos")
+        elif flaw == "no_instruction":
+            f["data"].attrs["problem_info"] = json.dumps({"problem_name": "libero"})
+        elif flaw == "short_frames":
+            frames = f["data/demo_0/obs/agentview_rgb"][()]
+            del f["data/demo_0/obs/agentview_rgb"]
+            f["data/demo_0/obs"].create_dataset("agentview_rgb", data=frames[:-1])
+    return path
+
+
+def _not_hdf5(folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    (folder / "demo.hdf5").write_text("not an HDF5 file")
+    return folder / "demo.hdf5"
 
 
 # (id, arguments, what the one line must say, an optional maker of a file the arguments name ({input}))
@@ -118,6 +144,25 @@ CATALOGUE = [
      lambda d: _lerobot_truncated(d / "ds", "meta/episodes")),
     ("lerobot-truncated-data", ["data", "info", "{input}"], "data/chunk-000/file-000.parquet: not a readable parquet file",
      lambda d: _lerobot_truncated(d / "ds", "data")),
+    ("import-no-format", ["data", "import"], "data import: expected a format, one of libero", None),
+    ("import-no-out", ["data", "import", "libero", "{input}"], "data import libero: expected files and --out DIR",
+     lambda d: _libero(d, "none")),
+    ("import-file-missing", ["data", "import", "libero", "{input}", "--out", "{input}.ds"],
+     "no_such_demo.hdf5: file does not exist; expected a LIBERO demo file", lambda d: d / "no_such_demo.hdf5"),
+    ("import-not-hdf5", ["data", "import", "libero", "{input}", "--out", "{input}.ds"], "demo.hdf5: not an HDF5 file",
+     lambda d: _not_hdf5(d / "files")),
+    ("import-no-data-group", ["data", "import", "libero", "{input}", "--out", "{input}.ds"], "group 'data' missing",
+     lambda d: _libero(d, "no_data")),
+    ("import-no-instruction", ["data", "import", "libero", "{input}", "--out", "{input}.ds"],
+     "data attribute 'problem_info' has no 'language_instruction'", lambda d: _libero(d, "no_instruction")),
+    ("import-missing-key", ["data", "import", "libero", "{input}", "--out", "{input}.ds"],
+     "data/demo_1/obs/eye_in_hand_rgb missing", lambda d: _libero(d, "no_wrist")),
+    ("import-length-mismatch", ["data", "import", "libero", "{input}", "--out", "{input}.ds"],
+     "data/demo_0/obs/agentview_rgb has 11 steps but data/demo_0/actions has 12", lambda d: _libero(d, "short_frames")),
+    ("libero-source-missing", ["train", "benchmark=libero_spatial", "data.source={input}"],
+     "no_such_dataset: no imported dataset (meta/info.json missing)", lambda d: d / "no_such_dataset"),
+    ("libero-bad-view", ["train", "benchmark=libero_spatial", "benchmark.views=[wrist]"],
+     "benchmark.views=['wrist']: expected agentview first, then optionally wrist", None),
     ("optuna-unknown-param-type", ["sweep", "bad_space", "-m"], "optuna.params.finetune.lambda1: type 'gaussian', expected one of float, int, categorical", None),
     ("optuna-empty-range", ["sweep", "bad_range", "-m"], "optuna.params.finetune.lambda1: low=1.0, high=0.0; expected", None),
     ("optuna-missing-key", ["sweep", "no_objective", "-m"], "optuna.objective is missing; expected", None),
