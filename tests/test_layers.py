@@ -1,6 +1,6 @@
 """No import runs from a lower layer to a higher one (every import statement, also inside functions).
 
-    errors, paths  <  artifacts, config, metrics, tokenizers, envs, data, models  <
+    errors, paths  <  artifacts, config, metrics, tokenizers, benchmarks, envs, data, models  <
     training, tracking, evaluation, policy  <  stages  <  commands, dashboards, analysis  <  cli
 
 ``analysis`` and ``cowvla.commands`` share a layer; commands may use analysis's figures, never
@@ -17,7 +17,7 @@ from tests.conftest import REPO
 
 LAYERS = {
     "cowvla.errors": 0, "cowvla.paths": 0,
-    "cowvla.artifacts": 1, "cowvla.config": 1, "cowvla.metrics": 1, "cowvla.tokenizers": 1, "cowvla.envs": 1,
+    "cowvla.artifacts": 1, "cowvla.config": 1, "cowvla.metrics": 1, "cowvla.tokenizers": 1, "cowvla.benchmarks": 1, "cowvla.envs": 1,
     "cowvla.data": 1, "cowvla.models": 1,
     "cowvla.training": 2, "cowvla.tracking": 2, "cowvla.evaluation": 2, "cowvla.policy": 2,
     "cowvla.stages": 3,

@@ -93,6 +93,7 @@ class Benchmark(ABC):
     suites: tuple[str, ...]
     action_dim: int
     views: tuple[str, ...]  # camera views in keyframe order; views[0] is the dataset's main image
+    baselines: tuple[str, ...]  # eval.policy values it can run besides a checkpoint (cowvla train's comparison rows)
 
     @classmethod
     @abstractmethod

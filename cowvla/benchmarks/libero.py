@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib.util
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,23 @@ GRIPPER_OPEN = -1.0
 FPS = 20  # LIBERO's control frequency
 STATE_NAMES = ["ee_x", "ee_y", "ee_z", "gripper_left", "gripper_right"]
 INSTALL_HINT = "pip install -e .[libero] and make libero-deps (MUJOCO_GL=osmesa needs Debian's libosmesa6)"
+
+
+@dataclass
+class LiberoObservation:
+    """What a policy sees of a batch of LIBERO environments.
+
+    Parameters:
+        image: ``(B, H, W, 3)`` uint8 third-person view, upright, resized.
+        wrist_image: ``(B, H, W, 3)`` uint8 wrist view, likewise.
+        state: ``(B, 5)`` float32 end-effector position and the two gripper finger positions.
+        step: ``(B,)`` int, policy steps taken in the current episode (the settling wait not counted).
+    """
+
+    image: np.ndarray
+    wrist_image: np.ndarray
+    state: np.ndarray
+    step: np.ndarray
 
 
 def upright(frames: np.ndarray) -> np.ndarray:
@@ -67,6 +85,7 @@ class LiberoBenchmark(Benchmark):
     name = "libero"
     suites = SUITES
     action_dim = ACTION_DIM
+    baselines = ("random", "replay")
 
     def __init__(self, views: Sequence[str] = VIEWS, max_steps: Mapping[str, int] | None = None,
                  settle_steps: int = 10, image_size: int = 128):

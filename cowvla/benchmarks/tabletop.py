@@ -74,6 +74,7 @@ class TabletopBenchmark(Benchmark):
     suites = SUITES
     action_dim = ACTION_DIM
     views = ("image",)
+    baselines = ("scripted", "expert_chunks", "random", "replay", "state_bc", "pixel_bc")
 
     def __init__(self, clutter: float = 1.0):
         self.clutter = clutter

@@ -6,6 +6,9 @@ policy and the learnability ladder's reference policies (``reference.rows``: `st
 the privileged state, `pixel_bc` from pixels), evaluated on the same fixed initial states (all
 cached after their first run). Each learned row's training budget is printed under the table,
 and the whole comparison is written to ``<paths.root>/summaries/<experiment>/<ablation>.json``.
+Rows a benchmark cannot run (the tabletop expert on LIBERO) are left out. Where the benchmark's
+simulator is not installed (LIBERO without ``.[libero]``) the chain stops after ``finetune``,
+without the learning curve, and says how to evaluate the checkpoint elsewhere.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import write_json_atomic
+from cowvla.benchmarks import get_benchmark
 from cowvla.config.compose import compose
 from cowvla.paths import ablation_names
 from cowvla.stages.pipeline import run_pipeline
@@ -87,22 +91,43 @@ def usage() -> str:
     )
 
 
-def run(overrides: list[str]) -> int:
-    cfg = compose(overrides)
-    name = cfg.ablation or "trained"
-    print(f"cowvla train: ablation={cfg.ablation} preset={cfg.preset} experiment={cfg.experiment}")
-    outcomes = run_pipeline(cfg, target="eval")
+def _ran_line(outcomes: dict) -> str:
     total = sum(o.seconds for o in outcomes.values())
     ran = [n for n, o in outcomes.items() if not o.reused]
     reused = [n for n, o in outcomes.items() if o.reused]
-    print(f"ran: {', '.join(ran) or '-'}; reused: {', '.join(reused) or '-'}; total {total:.1f}s")
+    return f"ran: {', '.join(ran) or '-'}; reused: {', '.join(reused) or '-'}; total {total:.1f}s"
+
+
+def _train_without_simulator(cfg: DictConfig, name: str, reason: str) -> int:
+    """The chain up to ``finetune``: what can be built where the benchmark's simulator is missing."""
+    print(f"note: {reason}; the chain stops after finetune, without the learning curve")
+    cfg = OmegaConf.merge(cfg, {"finetune": {"curve_every": 0}})
+    outcomes = run_pipeline(cfg, target="finetune")
+    print(_ran_line(outcomes))
+    for stage, budget in _budgets(outcomes, ("pretrain", "finetune")).items():
+        print(_budget_line(name, stage, budget))
+    checkpoint = outcomes["finetune"].artifact.path
+    print(f"checkpoint: {checkpoint}\nevaluate it where the simulator is installed: "
+          f"cowvla eval benchmark={cfg.benchmark.name} checkpoint={checkpoint}")
+    return 0
+
+
+def run(overrides: list[str]) -> int:
+    cfg = compose(overrides)
+    name = cfg.ablation or "trained"
+    print(f"cowvla train: ablation={cfg.ablation} preset={cfg.preset} experiment={cfg.experiment} benchmark={cfg.benchmark.name}")
+    benchmark = get_benchmark(cfg.benchmark)
+    if (reason := benchmark.simulator_missing()) is not None:
+        return _train_without_simulator(cfg, name, reason)
+    outcomes = run_pipeline(cfg, target="eval")
+    print(_ran_line(outcomes))
     summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
     trained = f"{name} ({cfg.eval.policy})"
     columns = {trained: _suite_rates(summary)}
     record = {trained: {"summary": summary, "stage_seconds": {n: o.seconds for n, o in outcomes.items()},
                         "budget": _budgets(outcomes, ("pretrain", "finetune"))}}
     if cfg.eval.policy == "checkpoint":
-        for policy in BASELINES + tuple(cfg.reference.rows):
+        for policy in [p for p in BASELINES + tuple(cfg.reference.rows) if p in benchmark.baselines]:
             other, budget = _baseline(cfg, policy)
             columns[policy] = _suite_rates(other)
             record[policy] = {"summary": other, "budget": budget}

@@ -31,6 +31,7 @@ class SplitFrames:
     def __init__(self, dataset: LeRobotDataset, progress: bool = True):
         self.dataset, self.progress = dataset, progress
         self.offsets = np.concatenate([[0], np.cumsum(dataset.episode_lengths)]).astype(np.int64)
+        self._views: dict[str, np.ndarray] = {}
 
     @cached_property
     def frames(self) -> np.ndarray:
@@ -39,6 +40,18 @@ class SplitFrames:
         for e in tqdm(range(ds.num_episodes), desc=f"decode {ds.root.name}", disable=not self.progress, leave=False):
             frames[self.offsets[e] : self.offsets[e + 1]] = ds.frames(e, np.arange(ds.episode_lengths[e]))
         return frames
+
+    def view(self, name: str) -> np.ndarray:
+        """``(N, H, W, 3)`` uint8 frames of a further camera view (`LeRobotDataset.view_names`), in the
+        same flat order as `frames` (decoded on first access)."""
+        if name not in self._views:
+            ds = self.dataset
+            shape = tuple(ds.features[f"observation.images.{name}"]["shape"]) if name in ds.view_names else ()
+            frames = np.empty((int(self.offsets[-1]), *shape), dtype=np.uint8)
+            for e in tqdm(range(ds.num_episodes), desc=f"decode {ds.root.name}/{name}", disable=not self.progress, leave=False):
+                frames[self.offsets[e] : self.offsets[e + 1]] = ds.frames(e, np.arange(ds.episode_lengths[e]), view=name)
+            self._views[name] = frames
+        return self._views[name]
 
     @property
     def lengths(self) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The co-fine-tuned decoder as a closed-loop policy (paper §3.4, inference).
 
-Every l_a steps all environments of the batch decide together: the current frame is VQ-encoded
-into a keyframe, the prompt ``[T, ṽ…, Q, A…, ṽ_k, boa]`` holds the last N keyframes and the
+Every l_a steps all environments of the batch decide together: the current frame (of every
+camera view the decoder was trained on) is VQ-encoded into a keyframe, the prompt ``[T, ṽ…, Q, A…, ṽ_k, boa]`` holds the last N keyframes and the
 chunks executed after them (the window of N slides forward), and one FAST chunk per
 environment is decoded with constrained decoding (FAST ids, ``eoa``, and exactly l_a × A
 coefficients) and a KV cache, then executed open loop. Should a chunk still be malformed (a
@@ -11,7 +11,7 @@ tokenizer whose tokens have no whole coefficient count), it is repaired and coun
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
@@ -38,10 +38,14 @@ class VLAPolicy:
         use_query: whether its sequences hold the motion query Q.
         temperature: 0 for greedy constrained decoding, else sampling temperature.
         seed: seeds the sampling generator.
+        frames: observation -> ``(B, V, H, W, 3)`` camera views of a keyframe (the benchmark's
+            `Benchmark.frames`); None: the observation's one image.
     """
 
     def __init__(self, decoder: VLADecoder, visual: VisualTokenizer, fast: FastTokenizer, text: TextIds,
-                 n_keyframes: int, chunk_len: int, use_query: bool, temperature: float = 0.0, seed: int = 0):
+                 n_keyframes: int, chunk_len: int, use_query: bool, temperature: float = 0.0, seed: int = 0,
+                 frames: Callable[[Observation], np.ndarray] | None = None):
+        self.frames = frames if frames is not None else (lambda obs: obs.image[:, None])
         self.decoder, self.visual, self.fast, self.text = decoder.eval(), visual.eval(), fast, text
         self.device = decoder.motion_query.device
         self.n_keyframes, self.chunk_len, self.use_query = n_keyframes, chunk_len, use_query
@@ -56,22 +60,25 @@ class VLAPolicy:
         self.instructions = [self.text(t.instruction) for t in tasks]
         self.keyframes = [deque(maxlen=self.n_keyframes) for _ in tasks]
         self.executed = [deque(maxlen=self.n_keyframes) for _ in tasks]
-        self.keyframe_images: deque[torch.Tensor] = deque(maxlen=self.n_keyframes)  # (B, 3, H, W) each
+        self.keyframe_images: deque[torch.Tensor] = deque(maxlen=self.n_keyframes)  # (B, V, 3, H, W) each
         self.queue = np.zeros((len(tasks), 0, self.fast.action_dim), dtype=np.float32)
 
     @torch.no_grad()
     def keyframe_ids(self, images: np.ndarray) -> np.ndarray:
-        """``(B, tokens_per_image)`` VQ codes of uint8 frames ``(B, H, W, 3)``."""
-        return self.visual.encode_ids(to_tensor(images).to(self.device)).cpu().numpy()
+        """``(B, tokens_per_image)`` VQ codes of uint8 frames ``(B, H, W, 3)``; ``(B, V, t)`` of ``(B, V, H, W, 3)``."""
+        flat = images.reshape(-1, *images.shape[-3:])
+        ids = self.visual.encode_ids(to_tensor(flat).to(self.device)).cpu().numpy()
+        return ids.reshape(*images.shape[:-3], -1)
 
     @torch.no_grad()
     def _decide(self, obs: Observation) -> None:
-        ids = self.keyframe_ids(obs.image)  # (B, t)
+        views = self.frames(obs)  # (B, V, H, W, 3)
+        ids = self.keyframe_ids(views)  # (B, V, t)
         # All environments of a batch decide together, so their windows hold the same number of keyframes.
         images = None
         if self.decoder.visual_stem is not None:
-            self.keyframe_images.append(to_tensor(obs.image).to(self.device))
-            images = torch.stack(list(self.keyframe_images), dim=1)  # (B, k, 3, H, W)
+            self.keyframe_images.append(to_tensor(views).to(self.device))
+            images = torch.stack(list(self.keyframe_images), dim=1).flatten(1, 2)  # (B, k·V, 3, H, W)
         prompts = []
         for b in range(len(ids)):
             if len(self.keyframes[b]) == self.n_keyframes:  # slide: drop the oldest keyframe and its chunk

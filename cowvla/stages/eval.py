@@ -81,7 +81,8 @@ def _checkpoint(ctx: StageContext) -> Policy:
 
     ev = ctx.cfg.eval
     finetune = checkpoint(ctx.cfg) if ev.checkpoint is not None else ctx.inputs["finetune"]
-    return load_policy(finetune, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed)
+    return load_policy(finetune, ctx.device, temperature=ev.temperature, seed=ctx.cfg.seed,
+                       benchmark=get_benchmark(ctx.cfg.benchmark))
 
 
 POLICIES: dict[str, EvalPolicy] = {

@@ -19,9 +19,10 @@ import torch
 from omegaconf import DictConfig
 
 from cowvla.artifacts import Artifact
-from cowvla.benchmarks import get_benchmark
+from cowvla.benchmarks import Benchmark, get_benchmark
 from cowvla.data.frames import SplitFrames, load_split
 from cowvla.data.samplers import keyframe_windows
+from cowvla.errors import UserError
 from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
@@ -106,7 +107,9 @@ def build(ctx: StageContext, out: Path) -> dict:
     layout = layout_for(cfg)
     data_dir = ctx.input_path("data")
     demos = load_split(data_dir / "demos")
-    tokens = load_tokens(ctx.input_path("vq"), "demos")
+    views = get_benchmark(cfg.benchmark).views  # every keyframe holds the VQ ids of each view
+    tokens = np.stack([load_tokens(ctx.input_path("vq"), "demos")]
+                      + [load_tokens(ctx.input_path("vq"), "demos", v) for v in views[1:]], axis=1)  # (N, V, t)
     chunk_ids = ChunkIds(ctx.input_path("fast"))
     text = text_ids(data_dir)
     starts = windows(cfg, demos)
@@ -125,33 +128,40 @@ def build(ctx: StageContext, out: Path) -> dict:
         if unexpected or any(not k.startswith("latent_head") for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
     curve = _learning_curve(ctx, model, text, out) if ft.curve_every > 0 else None
-    observed = observed_images(cfg, demos, keyframes)
+    observed = observed_images(cfg, demos, keyframes, views[1:])
     result = train(VLATraining(model), batch_maker(sequences, layout, latents, observed), len(sequences), ft.optim, out,
                    ctx.tracker, seed=cfg.seed, device=ctx.device, desc="finetune", on_checkpoint=curve)
     if curve is not None:
         curve(ft.optim.steps, force=True)
     save_decoder(model, out, {"stage": "finetune", "n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len,
-                              "use_query": ft.use_query})
+                              "use_query": ft.use_query, "views": list(views)})
     return training_metrics(sequences, model, result, ft.optim.batch_size)
 
 
 def load_policy(finetune: Artifact, device: torch.device | str = "cpu", temperature: float = 0.0,
-                seed: int = 0) -> VLAPolicy:
-    """The closed-loop policy of a ``finetune`` artifact, with the tokenizers of its own inputs."""
+                seed: int = 0, benchmark: Benchmark | None = None) -> VLAPolicy:
+    """The closed-loop policy of a ``finetune`` artifact, with the tokenizers of its own inputs,
+    seeing ``benchmark``'s camera views (None: the one image of the tabletop world)."""
     decoder, meta = load_decoder(finetune.path, device)
+    trained = list(meta.get("views", ["image"]))
+    given = list(benchmark.views) if benchmark is not None else ["image"]
+    if len(trained) != len(given):
+        raise UserError(f"{finetune.path}: the decoder was trained on camera views {trained}; benchmark.views gives {given}")
     return VLAPolicy(decoder, load_tokenizer(finetune.input("vq").path, device),
                      FastTokenizer.load(finetune.input("fast").path / TOKENIZER_DIR), text_ids(finetune.input("data").path),
-                     int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed)
+                     int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed,
+                     frames=benchmark.frames if benchmark is not None else None)
 
 
 def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:
     cfg, ft = ctx.cfg, ctx.cfg.finetune
+    benchmark = get_benchmark(cfg.benchmark)
     policy = VLAPolicy(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
                        FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text, ft.n_keyframes, ft.chunk_len,
-                       ft.use_query)
+                       ft.use_query, frames=benchmark.frames)
     return LearningCurve(policy, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
                          ft.curve_every, out / CURVE_FILE, ctx.tracker, plain(cfg.benchmark.task_indices),
-                         benchmark=get_benchmark(cfg.benchmark))
+                         benchmark=benchmark)
 
 
 def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:

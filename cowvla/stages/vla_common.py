@@ -112,19 +112,24 @@ class ObservedImages:
     """The pixels of each sequence's observed images, for ``model.vla.visual_features=conv``.
 
     Parameters:
-        frames: ``(N, H, W, 3)`` uint8, a split's frames.
-        rows: ``(M, K)`` frame rows of sequence m's first K images (the ones the decoder sees).
+        frames: ``(N, H, W, 3)`` uint8, a split's frames, or ``(N, V, H, W, 3)`` with V camera views.
+        rows: ``(M, K)`` frame rows of sequence m's first K keyframes (the ones the decoder sees).
     """
 
     def __init__(self, frames: np.ndarray, rows: np.ndarray):
         self.frames, self.rows = frames, np.asarray(rows, dtype=np.int64)
 
     def __call__(self, indices) -> torch.Tensor:
-        return to_tensor(self.frames[self.rows[np.asarray(indices)]])  # (B, K, 3, H, W)
+        images = self.frames[self.rows[np.asarray(indices)]]  # (B, K, [V,] H, W, 3)
+        if images.ndim == 6:  # one image per view, keyframe after keyframe, as the sequence lists them
+            images = images.reshape(images.shape[0], -1, *images.shape[3:])
+        return to_tensor(images)  # (B, K·V, 3, H, W)
 
 
-def observed_images(cfg: DictConfig, split: SplitFrames, rows: np.ndarray) -> ObservedImages | None:
-    """The observed images of a stage's sequences when the decoder reads pixels, else None."""
+def observed_images(cfg: DictConfig, split: SplitFrames, rows: np.ndarray, views: tuple[str, ...] = ()) -> ObservedImages | None:
+    """The observed images of a stage's sequences when the decoder reads pixels, else None;
+    ``views``: further camera views of every keyframe."""
     if cfg.model.vla.get("visual_features", "none") == "none":
         return None
-    return ObservedImages(split.frames, rows)
+    frames = np.stack([split.frames, *(split.view(v) for v in views)], axis=1) if views else split.frames
+    return ObservedImages(frames, rows)

@@ -2,7 +2,9 @@
 
 Outputs: ``model/`` (the tokenizer, ``VisualTokenizer.save_pretrained``), ``tokens/<split>.npy`` — ``(N, t)``
 code ids for every frame of the ``video`` and ``demos`` splits in dataset order, so training
-stages read ids and never re-encode pixels.
+stages read ids and never re-encode pixels. A dataset with further camera views (LIBERO's wrist
+camera) trains the one tokenizer on the frames of every view and caches each view's ids as
+``tokens/<split>.<view>.npy``, row for row with the main view's.
 """
 
 from __future__ import annotations
@@ -39,8 +41,9 @@ def load_tokenizer(artifact_dir: Path, device: torch.device | str = "cpu") -> Vi
     return VisualTokenizer.from_pretrained(artifact_dir / MODEL_DIR, device)
 
 
-def load_tokens(artifact_dir: Path, split: str) -> np.ndarray:
-    return np.load(artifact_dir / "tokens" / f"{split}.npy", mmap_mode="r")
+def load_tokens(artifact_dir: Path, split: str, view: str | None = None) -> np.ndarray:
+    """``(N, t)`` cached ids of a split's main frames, or of a further camera ``view``."""
+    return np.load(artifact_dir / "tokens" / (f"{split}.npy" if view is None else f"{split}.{view}.npy"), mmap_mode="r")
 
 
 @torch.no_grad()
@@ -56,7 +59,9 @@ def build(ctx: StageContext, out: Path) -> dict:
     cfg, train_cfg = ctx.cfg, ctx.cfg.tokenizer.vq
     data_dir = ctx.input_path("data")
     splits = {name: load_split(data_dir / name) for name in CACHED_SPLITS}
-    pool = np.concatenate([splits[name].frames for name in CACHED_SPLITS])
+    views = {name: split.dataset.view_names for name, split in splits.items()}
+    pool = np.concatenate([splits[name].frames for name in CACHED_SPLITS]
+                          + [splits[name].view(v) for name in CACHED_SPLITS for v in views[name]])
     rng = np.random.default_rng(cfg.seed)
     order = rng.permutation(len(pool))
     holdout = pool[order[: train_cfg.holdout_frames]]
@@ -81,6 +86,8 @@ def build(ctx: StageContext, out: Path) -> dict:
     (out / "tokens").mkdir()
     for name, split in splits.items():
         np.save(out / "tokens" / f"{name}.npy", encode_frames(model, split.frames, ctx.device, f"vq encode {name}"))
+        for view in views[name]:
+            np.save(out / "tokens" / f"{name}.{view}.npy", encode_frames(model, split.view(view), ctx.device, f"vq encode {name}/{view}"))
     model.save_pretrained(out / MODEL_DIR)
     return metrics
 

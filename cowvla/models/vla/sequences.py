@@ -15,7 +15,8 @@ Layouts (``[...]`` in the paper's notation, then the ids):
 - CoWVLA pre-training ``[T, v1, Q, vf]``: ``bos T boi v1 eoi Q boi vf eoi eos``; the
   ``motion`` variant drops vf: ``bos T boi v1 eoi Q eos``.
 - CoWVLA co-fine-tuning ``[T, ṽ1, Q, A1, ṽ2, A2, …, A_N]`` (single Q for the window, §3.4):
-  ``bos T boi ṽ1 eoi Q boa A1 eoa boi ṽ2 eoi boa A2 eoa … boa A_N eoa eos``.
+  ``bos T boi ṽ1 eoi Q boa A1 eoa boi ṽ2 eoi boa A2 eoa … boa A_N eoa eos``. A keyframe of
+  several camera views (LIBERO: third-person, wrist) is one ``boi … eoi`` image per view, in order.
 - UniVLA-style world model ``[T, v1, …, v6]`` and CoT-VLA-style ``[T, v1, vf]``:
   ``bos T (boi v_k eoi)… eos``, no Q.
 - LAPA / villa-X-style latent actions ``[T, v1, codes]``: ``bos T boi v1 eoi c… eos``, CE on
@@ -81,6 +82,12 @@ class _Writer:
         self.tokens("visual", visual_ids, g)
         self.special("eoi", g)
 
+    def keyframe(self, views_ids, group: str | None) -> None:
+        """A keyframe: ``(t,)`` ids of one view, or ``(V, t)`` of V views, one image each."""
+        views_ids = np.asarray(views_ids)
+        for ids in views_ids if views_ids.ndim == 2 else [views_ids]:
+            self.image(ids, group)
+
     def action(self, fast_ids) -> None:
         g = loss_group_id("action")
         self.special("boa")
@@ -124,7 +131,7 @@ def _finetune_prefix(text_ids, keyframe_ids, action_ids, layout: VocabLayout, us
     """``bos T boi ṽ1 eoi [Q] boa A1 eoa boi ṽ2 eoi …`` over ``len(action_ids)`` chunks."""
     w = _start(text_ids, layout)
     for j, frame in enumerate(keyframe_ids):
-        w.image(frame, "visual_first" if j == 0 else "visual_future")
+        w.keyframe(frame, "visual_first" if j == 0 else "visual_future")
         if j == 0 and use_query:
             w.query()
         if j < len(action_ids):
@@ -136,7 +143,8 @@ def build_finetune(text_ids, keyframe_ids, action_ids, layout: VocabLayout, use_
     """CoWVLA co-fine-tuning ``[T, ṽ1, Q, A1, ṽ2, A2, …, ṽN, A_N]`` with one Q (§3.4).
 
     Parameters:
-        keyframe_ids: N lists of VQ codes, the first frame of each action chunk.
+        keyframe_ids: N keyframes, the first frame of each action chunk: VQ codes ``(t,)``, or
+            ``(V, t)`` for V camera views.
         action_ids: N lists of FAST ids, one per chunk.
 
     Labels: every chunk's FAST tokens + ``eoa`` (group ``action``); every keyframe, as the
