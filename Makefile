@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup system-deps train test test-slow test-all
+.PHONY: setup system-deps libero-deps train test test-slow test-all
 
 setup: $(VENV)/.installed
 
@@ -21,14 +21,21 @@ system-deps:
 	@command -v chromium >/dev/null || { $(SUDO) apt-get update -qq && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
 		apt-get install -y -qq --no-install-recommends chromium >/dev/null; }
 
+# LIBERO's simulator (the .[libero] extra) and what MuJoCo needs to render on a CPU (MUJOCO_GL=osmesa):
+# Debian's libosmesa6. Its slow tests skip without them.
+libero-deps: setup
+	@ldconfig -p | grep -q libOSMesa || { $(SUDO) apt-get update -qq && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
+		apt-get install -y -qq --no-install-recommends libosmesa6 >/dev/null; }
+	@$(PY) -c "import libero" 2>/dev/null || $(PY) -m pip install -q -e ".[libero]"
+
 train: setup
 	$(VENV)/bin/cowvla train +ablation=motion_cot
 
 test: setup
 	$(PY) -m pytest -q
 
-test-slow: setup system-deps
+test-slow: setup system-deps libero-deps
 	$(PY) -m pytest -q -m slow
 
-test-all: setup system-deps
+test-all: setup system-deps libero-deps
 	$(PY) -m pytest -q -m "slow or not slow"

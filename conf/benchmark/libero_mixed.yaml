@@ -9,7 +9,7 @@ benchmark:
   fps: 20                    # LIBERO's control frequency
   suites: [spatial, object, goal, long]   # libero_spatial, libero_object, libero_goal, libero_10
   demos_per_task: 50         # LIBERO ships 50 demos per task; fewer takes the first k of each
-  task_indices: null         # suite -> the indices of its tasks to evaluate; null: all ten
+  task_indices: {spatial: null, object: null, goal: null, long: null}   # suite -> the indices of its tasks to evaluate; null: all ten
   seed: 0
   generic_videos: 64         # non-robot moving shapes for the extractor's adaptation study
   generic_frames: 32

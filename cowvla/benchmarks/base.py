@@ -73,6 +73,9 @@ class VecEnv(Protocol):
         """Per-episode measures beside success, each ``(B,)`` float: ``progress`` (0..1),
         ``grasped_target`` and ``final_distance`` (NaN where the benchmark cannot tell)."""
 
+    def close(self) -> None:
+        """Release what the environments hold (the evaluator calls it after each batch)."""
+
 
 @dataclass
 class TrainingData:

@@ -92,6 +92,7 @@ class LiberoBenchmark(Benchmark):
         self.views = tuple(views)
         self.max_steps = dict(max_steps or {"spatial": 220, "object": 280, "goal": 300, "long": 520})
         self.settle_steps, self.image_size = settle_steps, image_size
+        self._pool = None  # built simulator environments, reused across batches
 
     @classmethod
     def from_config(cls, cfg: Any) -> "LiberoBenchmark":
@@ -148,8 +149,9 @@ class LiberoBenchmark(Benchmark):
 
     def make_env(self, tasks: Sequence[TaskSpec], image_size: int):
         sim = self._simulator()
+        self._pool = self._pool or sim.EnvPool()
         return sim.LiberoVecEnv(tasks, image_size, self.views, self.settle_steps,
-                                [LIBERO_SUITES[t.suite] for t in tasks])
+                                [LIBERO_SUITES[t.suite] for t in tasks], self._pool)
 
     def idle_action(self) -> np.ndarray:
         return np.array([0, 0, 0, 0, 0, 0, GRIPPER_OPEN], dtype=np.float32)

@@ -62,6 +62,9 @@ class MeasuredTabletopEnv(TabletopVecEnv):
         return {"progress": progress, "grasped_target": np.where(has_place, self._grasped.astype(float), np.nan),
                 "final_distance": final_distance}
 
+    def close(self) -> None:
+        """Nothing to release: the world is numpy arrays."""
+
 
 class TabletopBenchmark(Benchmark):
     """The tabletop world.

@@ -1,6 +1,8 @@
 """``cowvla bench``: speed and size figures, each measured inside one process, side by side.
 
-- ``env``: batched environment steps/s with rendering (the benchmark's own loop).
+- ``env``: environment steps/s with rendering: the tabletop's batched loop at 1, 16 and 64
+  environments; a simulator benchmark (``benchmark=libero_spatial``) one environment of its
+  first task, random actions, with the seconds to build and reset it.
 - ``tokenize``: VQ encoding frames/s and FAST chunks/s on the benchmark's data.
 - ``paper``: the ``paper`` preset's decoder parameter count and sequence lengths (no training).
 """
@@ -16,11 +18,35 @@ from cowvla.config.compose import compose
 from cowvla.errors import UserError
 
 def bench_env_command(overrides: list[str]) -> dict:
+    from cowvla.benchmarks import get_benchmark
     from cowvla.envs.tabletop.bench import bench_env
 
     cfg = compose(overrides)
     torch.set_num_threads(1)
+    if cfg.benchmark.kind != "tabletop":
+        return simulator_speed(get_benchmark(cfg.benchmark), list(cfg.benchmark.suites)[0], cfg.benchmark.image_size)
     return {f"num_envs={n}": bench_env(n, cfg.benchmark.image_size) for n in (1, 16, 64)}
+
+
+def simulator_speed(benchmark, suite: str, image_size: int, steps: int = 20, seed: int = 0) -> dict:
+    """One environment of ``suite``'s first task: seconds to build it and to reset it (settling
+    included), then ``steps`` random actions: steps/s with every camera rendered."""
+    import numpy as np
+
+    task = benchmark.tasks([suite])[0]
+    start = time.perf_counter()
+    env = benchmark.make_env([task], image_size)
+    built = time.perf_counter()
+    env.reset(benchmark.initial_states(task, 1))
+    reset = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        env.step(rng.uniform(-1, 1, (1, benchmark.action_dim)))
+    elapsed = time.perf_counter() - reset
+    env.close()
+    return {"benchmark": benchmark.name, "task": f"{suite}/{task.name}", "steps_per_s": steps / elapsed,
+            "step_ms": 1000 * elapsed / steps, "build_s": built - start, "reset_s": reset - built,
+            "steps": steps, "image_size": image_size, "views": list(benchmark.views)}
 
 
 def bench_tokenize_command(overrides: list[str]) -> dict:

@@ -124,7 +124,7 @@ def validate(cfg: DictConfig) -> None:
     for suite, indices in (bench.task_indices or {}).items():
         _check(suite in SUITE_NAMES, f"benchmark.task_indices: unknown suite {suite!r}; expected some of {list(SUITE_NAMES)}")
         _check(indices is None or (len(indices) > 0 and all(0 <= i < 10 for i in indices)),
-               f"benchmark.task_indices.{suite}={list(indices)}: expected a non-empty list of task indices 0..9")
+               f"benchmark.task_indices.{suite}={indices if indices is None else list(indices)}: expected a non-empty list of task indices 0..9")
     if cfg.eval.initial_states == "demos":
         _check(cfg.eval.episodes_per_task <= bench.demos_per_task,
                f"eval.episodes_per_task={cfg.eval.episodes_per_task} with eval.initial_states=demos: "

@@ -47,7 +47,7 @@ class BenchmarkConf:
     fps: int = MISSING
     suites: list[str] = MISSING
     demos_per_task: int = MISSING  # action-labelled demos per task (co-fine-tuning)
-    task_indices: Optional[dict[str, list[int]]] = MISSING  # suite -> tasks used; null / a suite absent: all ten
+    task_indices: Optional[dict[str, Optional[list[int]]]] = MISSING  # suite -> tasks used; null / a suite null or absent: all ten
     seed: int = MISSING
     video_episodes_per_task: Optional[int] = None  # action-free robot video (LME and pre-training)
     play_episodes_per_task: Optional[int] = None  # extra tasks seen only in action-free video

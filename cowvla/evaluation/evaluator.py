@@ -217,5 +217,6 @@ def _run_batch(policy: Policy, benchmark: Benchmark, tasks: list[TaskSpec], stat
             if running[b]:
                 frames[b].append(obs.image[b])
     measures = env.measures()
+    env.close()
     return _BatchOutcome(env.success, obs.step, measures["progress"], measures["grasped_target"],
                          measures["final_distance"], {b: np.stack(f) for b, f in frames.items()})
