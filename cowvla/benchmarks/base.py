@@ -135,7 +135,3 @@ class Benchmark(ABC):
     def frames(self, obs: Observation) -> np.ndarray:
         """``(B, V, H, W, 3)`` uint8: the policy's camera views of a batched observation."""
         return obs.image[:, None]
-
-    def episode_frames(self, episode: Episode) -> np.ndarray:
-        """``(T, V, H, W, 3)``: a recorded episode's views in the order `frames` gives live ones."""
-        return np.stack([episode.frames, *(episode.views[v] for v in self.views[1:])], axis=1)

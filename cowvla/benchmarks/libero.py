@@ -79,7 +79,6 @@ class LiberoBenchmark(Benchmark):
             with ``agentview`` first.
         max_steps: suite -> step limit (the published evaluations: 220, 280, 300, 520).
         settle_steps: no-op steps after a reset, while objects settle, before the policy acts.
-        image_size: the square size the policy's frames are resized to.
     """
 
     name = "libero"
@@ -88,15 +87,15 @@ class LiberoBenchmark(Benchmark):
     baselines = ("random", "replay")
 
     def __init__(self, views: Sequence[str] = VIEWS, max_steps: Mapping[str, int] | None = None,
-                 settle_steps: int = 10, image_size: int = 128):
+                 settle_steps: int = 10):
         self.views = tuple(views)
         self.max_steps = dict(max_steps or {"spatial": 220, "object": 280, "goal": 300, "long": 520})
-        self.settle_steps, self.image_size = settle_steps, image_size
+        self.settle_steps = settle_steps
         self._pool = None  # built simulator environments, reused across batches
 
     @classmethod
     def from_config(cls, cfg: Any) -> "LiberoBenchmark":
-        return cls(list(cfg.views), dict(cfg.max_steps), cfg.settle_steps, cfg.image_size)
+        return cls(list(cfg.views), dict(cfg.max_steps), cfg.settle_steps)
 
     @classmethod
     def check_config(cls, cfg: Any) -> None:

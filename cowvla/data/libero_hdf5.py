@@ -234,9 +234,10 @@ def imported_splits(source: str | Path, bench: Any, views: tuple[str, ...], prog
         raise DatasetError(f"{dataset.root}: no camera view(s) {missing}; expected the views benchmark.views names "
                            f"({list(views)}); the dataset has {['main', *dataset.view_names]}")
     per_task: dict[int, int] = {}
-    demos = []
+    demos, seen = [], set()
     for e in tqdm(range(dataset.num_episodes), desc="read imported demos", disable=not progress, leave=False):
         row = dataset.episode(e)
+        seen.add(row.suite)
         if row.suite not in bench.suites or per_task.get(row.task_index, 0) >= bench.demos_per_task:
             continue
         per_task[row.task_index] = per_task.get(row.task_index, 0) + 1
@@ -245,7 +246,7 @@ def imported_splits(source: str | Path, bench: Any, views: tuple[str, ...], prog
         demos.append(row)
     if not demos:
         raise DatasetError(f"{dataset.root}: no episode of suites {list(bench.suites)}; expected some "
-                           f"(the dataset's suites: {sorted(set(dataset._episodes.get('suite', [])))})")
+                           f"(the dataset's suites: {sorted(seen)})")
     video = [Episode(e.frames, e.instruction, e.task_index, e.suite, e.task_name, views=e.views, seed=e.seed) for e in demos]
     generic = generic_videos(bench.generic_videos, bench.generic_frames, bench.image_size, seed=bench.seed)
     instructions = sorted({e.instruction for e in demos})

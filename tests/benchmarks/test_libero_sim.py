@@ -24,7 +24,7 @@ SHORT = {"spatial": 6, "object": 6, "goal": 6, "long": 6}
 
 @pytest.fixture(scope="module")
 def bench() -> LiberoBenchmark:
-    return LiberoBenchmark(max_steps=SHORT, settle_steps=2, image_size=128)
+    return LiberoBenchmark(max_steps=SHORT, settle_steps=2)
 
 
 def _warmth(frames: np.ndarray) -> float:

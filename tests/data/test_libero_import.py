@@ -93,3 +93,21 @@ def test_a_failed_import_leaves_nothing_behind(tmp_path: Path, flaw: str):
     with pytest.raises(DatasetError, match=expected):
         import_libero([good, bad], tmp_path / "out" / "ds", progress=False)
     assert list((tmp_path / "out").iterdir()) == []
+
+
+def test_the_data_stage_takes_the_configured_suites_first_demos_resized(tmp_path: Path):
+    from cowvla.config.compose import compose
+    from cowvla.data.libero_hdf5 import imported_splits
+
+    write_libero_file(tmp_path / "in", SPATIAL, demos=(0, 1, 2), steps=6, seed=1, size=48)
+    write_libero_file(tmp_path / "in", OBJECT, "libero_object", demos=(0,), steps=6, seed=2, size=48)
+    import_libero([tmp_path / "in"], tmp_path / "ds", progress=False)
+    bench = compose(["benchmark=libero_spatial", "benchmark.demos_per_task=2", "benchmark.image_size=32"]).benchmark
+    data = imported_splits(tmp_path / "ds", bench, ("agentview", "wrist"), progress=False)
+    demos, video = data.splits["demos"], data.splits["video"]
+    assert [(e.suite, e.seed) for e in demos] == [("spatial", 0), ("spatial", 1)] and data.instructions == [SPATIAL]
+    assert demos[0].frames.shape == (6, 32, 32, 3) and demos[0].views["wrist"].shape == (6, 32, 32, 3)
+    assert all(e.actions is None for e in video) and [e.length for e in video] == [6, 6]
+    goal = compose(["benchmark=libero_goal"]).benchmark
+    with pytest.raises(DatasetError, match=r"no episode of suites \['goal'\].*the dataset's suites: \['object', 'spatial'\]"):
+        imported_splits(tmp_path / "ds", goal, ("agentview", "wrist"), progress=False)
