@@ -24,7 +24,6 @@ depends on their shapes, not their quality. Fine-tuning is timed from fresh weig
 from __future__ import annotations
 
 import copy
-import json
 import tempfile
 import time
 from pathlib import Path
