@@ -23,12 +23,14 @@ from analysis._figure import FigureFiles, new_figure, save_figure
 from analysis.base import Found, Written, at_least, write_json
 from analysis.sources import artifacts
 from cowvla.artifacts import Artifact
-from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, eval_seeds, get_tasks
+from cowvla.data.frames import to_tensor
+from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, TaskSpec, eval_seeds, suite_tasks
 from cowvla.envs.tabletop.world import goal_centers
 from cowvla.errors import UserError
 from cowvla.models.vla.generation import last_hidden_states
 from cowvla.models.vla.sequences import build_action_prompt
 from cowvla.policy.vla_policy import VLAPolicy
+from cowvla.stages.base import plain
 from cowvla.stages.finetune import load_policy
 from cowvla.stages.pipeline import store_for
 from cowvla.training.loop import pick_device
@@ -56,13 +58,15 @@ class ProbeStates:
 
 
 @torch.no_grad()
-def decision_states(policy: VLAPolicy, codes: np.ndarray, text_ids: list[list[int]]) -> np.ndarray:
+def decision_states(policy: VLAPolicy, codes: np.ndarray, text_ids: list[list[int]], frames: np.ndarray) -> np.ndarray:
     """``(B, H)`` final hidden state at the last token of each first-chunk prompt ``[T, v1, (Q)]``
-    built from the frames' VQ ``codes`` ``(B, tokens_per_image)``."""
+    built from the frames' VQ ``codes`` ``(B, tokens_per_image)``; the uint8 ``frames``
+    ``(B, H, W, 3)`` feed the decoder's visual stem when it has one, as in a rollout."""
     layout = policy.decoder.layout
     prompts = [build_action_prompt(t, [v], [], layout, use_query=policy.use_query).input_ids.tolist()
                for t, v in zip(text_ids, codes)]
-    return last_hidden_states(policy.decoder, prompts).float().cpu().numpy()
+    images = None if policy.decoder.visual_stem is None else to_tensor(frames)[:, None].to(policy.device)
+    return last_hidden_states(policy.decoder, prompts, images=images).float().cpu().numpy()
 
 
 def one_hot(codes: np.ndarray, codebook_size: int) -> np.ndarray:
@@ -72,26 +76,28 @@ def one_hot(codes: np.ndarray, codebook_size: int) -> np.ndarray:
     return out
 
 
-def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int, image_size: int,
+def collect_states(policy: VLAPolicy, tasks: list[TaskSpec], episodes_per_task: int, image_size: int,
                    every: int = 5, max_steps: int = 40, seed: int = 0, clutter: float = 1.0) -> ProbeStates:
-    """States every ``every`` steps of noise-free expert episodes from the evaluation seeds."""
+    """States every ``every`` steps of noise-free expert episodes of ``tasks`` from the evaluation
+    seeds, on a table with the policy's benchmark ``clutter``."""
     features: dict[str, list[np.ndarray]] = {"decision state": [], "VQ one-hot": []}
     targets, episodes = [], []
     offset = 0
-    for suite in suites:
-        tasks = [t for t in get_tasks(suite) for _ in range(episodes_per_task)]
-        seeds = [s for t in get_tasks(suite) for s in eval_seeds(suite, t.index, episodes_per_task)]
-        env, expert = TabletopVecEnv(tasks, image_size, clutter), ScriptedExpert(seed, noise=0.0)
+    for suite in dict.fromkeys(t.suite for t in tasks):
+        in_suite = [t for t in tasks if t.suite == suite]
+        runs = [t for t in in_suite for _ in range(episodes_per_task)]
+        seeds = [s for t in in_suite for s in eval_seeds(suite, t.index, episodes_per_task)]
+        env, expert = TabletopVecEnv(runs, image_size, clutter), ScriptedExpert(seed, noise=0.0)
         obs = env.reset(seeds)
-        text = [policy.text(t.instruction) for t in tasks]
-        rows = np.arange(len(tasks))
+        text = [policy.text(t.instruction) for t in runs]
+        rows = np.arange(len(runs))
         for step in range(max_steps):
             label, executed = expert.act(env)
             alive = ~env.done
             if step % every == 0 and alive.any():
                 st, goals = env.state, env.goals
                 codes = policy.keyframe_ids(obs.image)
-                features["decision state"].append(decision_states(policy, codes, text)[alive])
+                features["decision state"].append(decision_states(policy, codes, text, obs.image)[alive])
                 features["VQ one-hot"].append(one_hot(codes, policy.visual.config.codebook_size)[alive])
                 y = np.concatenate([st.ee, st.obj_pos[rows, goals.obj[:, 0]], goal_centers(st, goals)[:, 0], label[:, :2]], axis=1)
                 targets.append(y[alive])
@@ -99,7 +105,7 @@ def collect_states(policy: VLAPolicy, suites: list[str], episodes_per_task: int,
             if env.done.all():
                 break
             obs, _, _ = env.step(executed)
-        offset += len(tasks)
+        offset += len(runs)
     if not targets:
         raise ValueError("no state was collected; expected at least one episode")
     return ProbeStates({k: np.concatenate(v) for k, v in features.items()}, np.concatenate(targets).astype(np.float64),
@@ -166,10 +172,14 @@ def run(cfg: DictConfig, finetune: Artifact, out: Path) -> Written:
     """Ridge probes from the policy's decision-point state (and from the frame's VQ codes) to the
     end effector, the object to pick, the place region and the expert's action."""
     at_least("analysis.probe_episodes", cfg.analysis.probe_episodes, 1)
+    if cfg.benchmark.kind != "tabletop":
+        raise UserError(f"benchmark.kind={cfg.benchmark.kind}: policy-probes reads the tabletop world's privileged "
+                        "state (end effector, objects, goals); expected benchmark=tabletop_cpu or tabletop")
     policy = load_policy(finetune, pick_device(cfg.device))
+    tasks = suite_tasks(list(cfg.eval.suites), plain(cfg.benchmark.task_indices))
     # The frames must be the size the policy's tokenizer was trained on, whatever the preset now.
-    states = collect_states(policy, list(cfg.eval.suites), cfg.analysis.probe_episodes, policy.visual.config.image_size,
-                            seed=cfg.analysis.seed)
+    states = collect_states(policy, tasks, cfg.analysis.probe_episodes, policy.visual.config.image_size,
+                            seed=cfg.analysis.seed, clutter=cfg.benchmark.clutter)
     table = fit_probes(states)
     figure = plot_probes(table, out)
     metrics = {f"r2/{r.features}/{r.target}".replace(" ", "_"): r.r2 for r in table.itertuples()}
