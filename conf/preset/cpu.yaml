@@ -90,3 +90,4 @@ model:
     visual_features: conv
     visual_feature_width: 32
     visual_keypoints: 32     # with visual_features=keypoints
+    visual_film: false       # the instruction FiLMs the stem (models/vla/visual_features.py)

@@ -103,3 +103,4 @@ model:
     visual_features: conv
     visual_feature_width: 8
     visual_keypoints: 4
+    visual_film: false

@@ -127,6 +127,8 @@ class VLAConfig:
             spatial-softmax keypoints of the image added to each of its cells.
         visual_feature_width: channels of the stem's first convolution.
         visual_keypoints: keypoints per image with ``visual_features="keypoints"``.
+        visual_film: the instruction FiLMs the stem (the mean embedding of the prompt's text
+            tokens scales and shifts its last feature map); needs ``visual_features != "none"``.
         image_size: input frame size, needed with ``visual_features="conv"``.
     """
 
@@ -144,6 +146,7 @@ class VLAConfig:
     visual_features: str = "none"
     visual_feature_width: int = 32
     visual_keypoints: int = 32
+    visual_film: bool = False
     image_size: int = 0
 
     def __post_init__(self) -> None:
@@ -160,6 +163,8 @@ class VLAConfig:
             raise ValueError(f"latent_head_depth must be >= 1, got {self.latent_head_depth}")
         if self.visual_features not in VISUAL_FEATURES:
             raise ValueError(f"visual_features must be one of {VISUAL_FEATURES}, got {self.visual_features!r}")
+        if self.visual_film and self.visual_features == "none":
+            raise ValueError("visual_film needs a visual stem to condition, got visual_features='none'")
 
 
 def paper_layout() -> VocabLayout:

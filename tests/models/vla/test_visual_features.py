@@ -38,3 +38,27 @@ def test_decoder_with_keypoint_features_uses_the_pixels(layout, tmp_path):
     loaded = VLADecoder.from_pretrained(tmp_path, "cpu").eval()
     with torch.no_grad():
         torch.testing.assert_close(loaded.embed(ids, images=a), ea)
+
+
+def test_instruction_film_conditions_the_cells_on_the_prompts_text(layout, tmp_path):
+    """With ``visual_film`` the same frame under two instructions gives two sets of cell
+    features; FiLM starts as the identity, so an untrained stem is the unconditioned one."""
+    config = vla_config("smoke")
+    config.visual_film = True
+    torch.manual_seed(0)
+    model = VLADecoder(config, layout).eval()
+    g = config.image_tokens
+    image = [layout.boi_id] + [layout.to_global("visual", [3]).item()] * g + [layout.eoi_id]
+    ids = torch.tensor([layout.to_global("text", [1, 2]).tolist() + image, layout.to_global("text", [5, 6]).tolist() + image])
+    frame = (torch.rand(1, 1, 3, config.image_size, config.image_size) * 2 - 1).expand(2, -1, -1, -1, -1)
+    cells = slice(3, 3 + g)
+    with torch.no_grad():
+        untrained = model.embed(ids, images=frame)[:, cells]
+        torch.testing.assert_close(untrained[0], untrained[1])
+        model.visual_stem.film.weight.normal_()
+        conditioned = model.embed(ids, images=frame)[:, cells]
+    assert not torch.allclose(conditioned[0], conditioned[1])
+    model.save_pretrained(tmp_path)
+    loaded = VLADecoder.from_pretrained(tmp_path, "cpu").eval()
+    with torch.no_grad():
+        torch.testing.assert_close(loaded.embed(ids, images=frame)[:, cells], conditioned)
