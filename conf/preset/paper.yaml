@@ -2,7 +2,9 @@
 # The paper's numbers (Implementation Details): 224x224 16-frame clips for the extractor
 # (z_s 4x16x7x7, z_m^h = z_m^w = 8x16x7, D_m = 1792), 256x256 frames for the VQ tokenizer,
 # pre-training batch 256 for 10k steps, co-fine-tuning batch 128 for 8k steps, N=2, l_a=10,
-# lambda1=0.1, lambda2=0.01 (LIBERO). Needs GPUs; `cowvla bench paper` prints its sizes.
+# lambda1=0.1, lambda2=0.01 (LIBERO). Needs GPUs; `cowvla bench paper` prints its sizes. The 8.5B
+# decoder with AdamW is 136 GB unsharded: train it under torchrun with perf.shard=fsdp2 (a command-line
+# override: config.yaml sets perf after the preset).
 preset: paper
 benchmark:
   image_size: 224

@@ -138,6 +138,7 @@ def validate(cfg: DictConfig) -> None:
     _choice("artifacts.verify", cfg.artifacts.verify, VERIFY_LEVELS)
     _choice("artifacts.on_damage", cfg.artifacts.on_damage, DAMAGE_POLICIES)
     _choice("perf.attention", cfg.perf.attention, ("sdpa", "eager"))
+    _choice("perf.shard", cfg.perf.shard, ("none", "fsdp2"))
     if pre.layout == "latent_action":
         _check(cfg.lam.kind != "none", "pretrain.layout=latent_action needs lam=lapa or lam=villa_x")
     if pre.target == "wan":

@@ -220,6 +220,7 @@ class PerfConf:
 
     prefetch: bool = MISSING  # collate the next batch on a background thread
     attention: str = MISSING  # sdpa | eager
+    shard: str = MISSING  # none | fsdp2 (cowvla.training.sharding)
 
 
 @dataclass

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import torch
-from safetensors.torch import load_model, save_model
+from safetensors.torch import load_model, save_file, save_model
 
 CONFIG_NAME = "config.json"
 WEIGHTS_NAME = "model.safetensors"
@@ -42,12 +42,16 @@ class Pretrained:
     def from_saved(cls, saved: dict) -> "Pretrained":
         return cls(cls.config_class(**saved["config"]))
 
-    def save_pretrained(self, directory: str | Path) -> Path:
+    def save_pretrained(self, directory: str | Path, state_dict: dict[str, torch.Tensor] | None = None) -> Path:
+        """Write ``config.json`` and the weights: the module's own, or ``state_dict`` (gathered from shards)."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         saved = {"class": type(self).__name__, "config": asdict(self.config), **self.pretrained_extra()}
         (directory / CONFIG_NAME).write_text(json.dumps(saved, indent=2, default=str))
-        save_model(self, str(directory / WEIGHTS_NAME))
+        if state_dict is None:
+            save_model(self, str(directory / WEIGHTS_NAME))
+        else:
+            save_file(state_dict, str(directory / WEIGHTS_NAME))
         return directory
 
     def load_weights(self, directory: str | Path, strict: bool = True) -> tuple[list[str], list[str]]:

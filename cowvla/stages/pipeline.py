@@ -88,6 +88,9 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
     world = distributed.init(cfg.device)
     store, device = store_for(cfg), distributed.device_for(pick_device(cfg.device), world)
     keys = plan_keys(cfg, target)
+    if world.distributed and cfg.perf.shard == "fsdp2" and "finetune" in keys and cfg.finetune.curve_every > 0:
+        raise UserError("perf.shard=fsdp2 with finetune.curve_every>0: the learning curve runs on rank 0 alone, "
+                        "which a sharded decoder cannot; set finetune.curve_every=0 (preset=paper does)")
     outcomes: dict[str, StageOutcome] = {}
     reseed = True
     for name, key in keys.items():

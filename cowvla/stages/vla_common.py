@@ -7,6 +7,7 @@ pre-training does not depend on the FAST tokenizer's fit — an l_a sweep shares
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,7 @@ from cowvla.stages.data import TEXT_TOKENIZER_DIR
 from cowvla.stages.lam import NONE
 from cowvla.tokenizers.text import TextIds, TextTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
+from cowvla.training import sharding
 from cowvla.training.loop import TrainResult, train
 
 VLA_META = "vla.json"
@@ -53,8 +55,11 @@ def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_
 
 
 def save_decoder(model: VLADecoder, out: Path, meta: dict) -> None:
-    """The decoder (``model/``) and what a later stage needs to know about its training (``vla.json``)."""
-    model.save_pretrained(out / MODEL_DIR)
+    """The decoder (``model/``) and what a later stage needs to know about its training (``vla.json``).
+
+    A decoder sharded by ``perf.shard=fsdp2`` is gathered first (every rank calls this; rank 0's
+    copy is the artifact), so the files are the same as one process writes."""
+    model.save_pretrained(out / MODEL_DIR, sharding.full_state_dict(model) if sharding.is_sharded(model) else None)
     (out / VLA_META).write_text(json.dumps(meta, indent=2))
 
 
@@ -90,9 +95,12 @@ class VLASetup:
 
 def train_setup(ctx, setup: VLASetup, out: Path, on_checkpoint=None) -> TrainResult:
     """The training loop on a stage's setup, on this stage's ranks and with its perf switches."""
+    if ctx.cfg.perf.shard == "fsdp2" and not ctx.world.distributed:
+        print(f"[{setup.desc}] perf.shard=fsdp2: one process, nothing to shard across; training unsharded "
+              "(start it with torchrun --nproc_per_node=K to shard)", file=sys.stderr)
     return train(VLATraining(setup.model), setup.make_batch, len(setup.sequences), setup.optim, out, ctx.tracker,
                  seed=ctx.cfg.seed, device=ctx.device, desc=setup.desc, on_checkpoint=on_checkpoint,
-                 world=ctx.world, prefetch=ctx.cfg.perf.prefetch)
+                 world=ctx.world, prefetch=ctx.cfg.perf.prefetch, shard=ctx.cfg.perf.shard)
 
 
 class VLATraining(torch.nn.Module):

@@ -64,14 +64,24 @@ def _decode(value: Any, tensors: dict[str, torch.Tensor]) -> Any:
     return {k: _decode(v, tensors) for k, v in value["__dict__"]}
 
 
-def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, schedulers: dict) -> None:
-    state = {
+def training_state(step: int, modules: dict, optimizers: dict, schedulers: dict) -> dict:
+    """What a checkpoint holds. Every rank calls it when the model is sharded: gathering is collective."""
+    return {
         "step": step,
         "modules": {k: m.state_dict() for k, m in modules.items()},
         "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
         "schedulers": {k: s.state_dict() for k, s in schedulers.items()},
         "rng": rng_state(),
     }
+
+
+def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, schedulers: dict) -> None:
+    write_checkpoint(path, training_state(step, modules, optimizers, schedulers))
+
+
+def write_checkpoint(path: Path, state: dict) -> None:
+    """Write a `training_state` atomically."""
+    step = state["step"]
     tensors: dict[str, torch.Tensor] = {}
     header = json.dumps(_encode(state, tensors, "state"))
     path.parent.mkdir(parents=True, exist_ok=True)

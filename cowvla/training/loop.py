@@ -4,7 +4,8 @@ A stage hands over a model whose ``training_losses(batch, step)`` returns ``(los
 a ``make_batch(indices)`` function, and its optimisation config. The loop owns AdamW with
 linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU),
 DistributedDataParallel when the stage is trained by every rank of a torchrun job (``world``;
-see `cowvla.training.distributed`), a progress bar with loss and throughput, periodic metrics,
+see `cowvla.training.distributed`) or FSDP2 with ``shard="fsdp2"`` (`cowvla.training.sharding`),
+a progress bar with loss and throughput, periodic metrics,
 atomic checkpoints (rank 0 writes, every rank resumes from them), and the NaN/Inf guard. An
 optional adversary (the extractor's PatchGAN discriminator) is stepped after the generator with
 its own optimizer. ``prefetch`` collates the next batch on a background thread while this one
@@ -31,7 +32,8 @@ from tqdm import tqdm
 
 from cowvla.errors import NonFiniteLossError
 from cowvla.training.batches import BatchOrder
-from cowvla.training.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from cowvla.training import sharding
+from cowvla.training.checkpoint import CHECKPOINT_NAME, load_checkpoint, training_state, write_checkpoint
 from cowvla.training.distributed import SINGLE, World, mean
 from cowvla.training.seed import seed_everything
 
@@ -101,28 +103,37 @@ def train(
     on_checkpoint: Callable[[int], None] | None = None,
     world: World = SINGLE,
     prefetch: bool = False,
+    shard: str = "none",
 ) -> TrainResult:
     """Train ``model`` for ``optim.steps`` steps, resuming from ``work_dir/checkpoints``.
 
     With ``world.distributed`` every rank calls this with the same arguments; each draws its
     share of the global batch ``optim.batch_size`` and gradients are all-reduced. Only rank 0
     writes checkpoints and logs; every rank resumes from rank 0's checkpoint (``work_dir`` of the
-    other ranks links it, see `cowvla.stages.pipeline`).
+    other ranks links it, see `cowvla.stages.pipeline`). With ``shard="fsdp2"`` and several ranks
+    the model is sharded in place and stays so: save it with `sharding.full_state_dict`.
     """
     seed_everything(seed)
     model.to(device)
+    sharded = shard == "fsdp2" and world.distributed
+    if sharded:
+        if adversary is not None:
+            raise ValueError("shard=fsdp2 does not shard an adversary; only the VLA stages shard")
+        sharding.shard(model)  # before the optimizer: it replaces the parameters with their shards
     # The adversary may live inside the model (a loss module); it has its own optimizer.
     adversary_params = {id(p) for p in adversary.module.parameters()} if adversary is not None else set()
     params = [p for p in model.parameters() if p.requires_grad and id(p) not in adversary_params]
     optimizer = torch.optim.AdamW(params, lr=optim.lr, weight_decay=optim.weight_decay)
     scheduler = warmup_cosine(optimizer, optim.warmup_steps, optim.steps)
     modules, optimizers, schedulers = {"model": model}, {"model": optimizer}, {"model": scheduler}
+    if sharded:  # checkpoints hold the full state, gathered from the shards
+        modules, optimizers = {"model": sharding.FullModel(model)}, {"model": sharding.FullOptimizer(model, optimizer)}
     if adversary is not None:
         adversary.module.to(device)
         modules["adversary"] = adversary.module
         optimizers["adversary"] = torch.optim.AdamW(adversary.module.parameters(), lr=adversary.lr, betas=(0.5, 0.9))
     losses = _Losses(model)
-    if world.distributed:  # gradients are all-reduced only when the forward goes through DDP
+    if world.distributed and not sharded:  # gradients are all-reduced only when the forward goes through DDP
         # Unused parameters are real here: a latent head with weight 0, a stem without images.
         losses = torch.nn.parallel.DistributedDataParallel(
             losses, device_ids=[device.index] if device.type == "cuda" else None, find_unused_parameters=True)
@@ -165,10 +176,12 @@ def train(
             if world.main:
                 tracker.log({**metrics, "loss": loss, "lr": scheduler.get_last_lr()[0], "samples_per_s": samples / elapsed,
                              "tokens_per_s": tokens / elapsed, "peak_memory_gb": peak_memory_gb(device)}, step=done)
-        if world.main and (done % optim.ckpt_every == 0 and done < optim.steps):
-            save_checkpoint(ckpt, done, modules, optimizers, schedulers)
-            if on_checkpoint is not None:
-                on_checkpoint(done)
+        if done % optim.ckpt_every == 0 and done < optim.steps and (world.main or sharded):
+            state = training_state(done, modules, optimizers, schedulers)  # sharded: every rank gathers
+            if world.main:
+                write_checkpoint(ckpt, state)
+                if on_checkpoint is not None:
+                    on_checkpoint(done)
     bar.close()
     if metrics:
         metrics["loss"] = mean(metrics["loss"], world)
@@ -200,6 +213,8 @@ def train_step(losses: torch.nn.Module, batch: Batch, params: list[torch.Tensor]
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     grad_norm = torch.nn.utils.clip_grad_norm_(params, grad_clip)
+    if hasattr(grad_norm, "full_tensor"):  # sharded parameters: a DTensor, the same on every rank
+        grad_norm = grad_norm.full_tensor()
     if not torch.isfinite(grad_norm):
         raise NonFiniteLossError(failure.format(f"gradient norm became {grad_norm.item()}"))
     optimizer.step()

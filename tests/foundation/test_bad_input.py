@@ -131,6 +131,7 @@ CATALOGUE = [
     ("unknown-device", ["train", "device=tpu"], "device=tpu: expected one of auto, cpu, cuda", None),
     ("unknown-verify-level", ["train", "artifacts.verify=sometimes"], "artifacts.verify=sometimes: expected one of size, full", None),
     ("unknown-attention", ["train", "perf.attention=flash"], "perf.attention=flash: expected one of sdpa, eager", None),
+    ("unknown-shard", ["train", "perf.shard=fsdp"], "perf.shard=fsdp: expected one of none, fsdp2", None),
     ("unknown-force-stage", ["train", "stages.force=[finetuning]"], "stages.force: unknown stage(s) ['finetuning']", None),
     ("incompatible-choices", ["train", "+ablation=motion_cot", "lme=wan"], "pretrain.target=motion needs lme=vidtwin", None),
     # files the overrides point at
