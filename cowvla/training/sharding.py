@@ -16,6 +16,8 @@ of ranks with ``perf.shard=fsdp2``.
 
 from __future__ import annotations
 
+from collections import defaultdict
+
 import torch
 from torch.distributed.checkpoint.state_dict import (
     StateDictOptions,
@@ -55,9 +57,13 @@ def is_sharded(model: torch.nn.Module) -> bool:
 
 def full_state_dict(model: torch.nn.Module) -> dict[str, torch.Tensor]:
     """The full weights of a sharded ``model`` (a collective: every rank calls it; rank 0's CPU
-    gets them, the others ``{}``), tied weights once, as ``safetensors.save_model`` writes them."""
+    gets them, the others ``{}``); tied weights once, under the name ``safetensors.save_model``
+    keeps (the first in sorted order), so the file is the one an unsharded model writes."""
     state = get_model_state_dict(model, options=GATHER)
-    tied = {n for n, _ in model.named_parameters(remove_duplicate=False)} - {n for n, _ in model.named_parameters()}
+    names = defaultdict(list)
+    for name, param in model.named_parameters(remove_duplicate=False):
+        names[id(param)].append(name)
+    tied = {name for group in names.values() for name in sorted(group)[1:]}
     return {k: v.contiguous() for k, v in state.items() if k not in tied}
 
 
