@@ -32,6 +32,7 @@ stages:
 perf:                 # how fast, not what: never part of an artifact key (`cowvla bench train` shows each effect)
   prefetch: false     # collate the next batch on a background thread while this one trains
   attention: sdpa     # the decoder's attention: sdpa (torch's fused kernel) | eager (matmul + softmax)
+  compile: false      # torch.compile each decoder layer (inductor; the first steps compile)
   shard: none         # the VLA decoder under torchrun: none (DDP, full weights on every rank) | fsdp2 (fully_shard per layer)
 artifacts:
   verify: size        # checks before reusing an artifact: size (manifest + file sizes) | full (+ checksums)

@@ -1,6 +1,7 @@
 """``cowvla bench train``: the VLA stages' training step, every variant side by side in one process.
 
-    cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile] [OVERRIDES]
+    cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]
+                       [--compare perf.KEY=VALUE] [OVERRIDES]
 
 For each variant (an ablation) and each stage it trains, the stage's own `setup` gives the
 decoder and its batches; then, on the same batches from the same initial weights:
@@ -8,7 +9,9 @@ decoder and its batches; then, on the same batches from the same initial weights
 - the framework: `cowvla.training.loop.train` as a stage runs it (tracking, prefetch as
   configured, checkpoints at the stage's interval) for W + N steps;
 - a bare PyTorch loop (`throughput.bare_loop`): forward, loss, backward, clip, AdamW;
-- the matmul peak of this machine in the training dtype, measured once at the start.
+- the matmul peak of this machine in the training dtype, measured once at the start;
+- with ``--compare perf.KEY=VALUE``, the framework again with that lever set (a fresh setup,
+  the same batches), so its effect is a ratio measured in the same run.
 
 It reports the median step after W warm-up steps, samples/s, tokens/s (real tokens), the
 padding fraction, peak memory, model FLOPs per step (`throughput.FLOP_METHOD`), MFU, and
@@ -54,13 +57,14 @@ UPSTREAM = ["tokenizer.vq.optim.steps=2", "lme.optim.steps=2", "lam.optim.steps=
 BENCH_FILE = throughput.BENCH_FILE
 FLAGS = {"--variants": "a comma-separated list of ablations", "--stages": "pretrain and/or finetune",
          "--steps": "timed steps, an integer >= 1", "--warmup": "warm-up steps, an integer >= 0",
-         "--eval-envs": "environments deciding together, an integer >= 0"}
+         "--eval-envs": "environments deciding together, an integer >= 0",
+         "--compare": "one perf.KEY=VALUE override (a speed lever)"}
 
 
 def parse(args: list[str]) -> tuple[dict, list[str]]:
     """``(options, overrides)`` from the command line; UserError naming the flag on bad input."""
     opts = {"variants": list(DEFAULT_VARIANTS), "stages": ["pretrain", "finetune"], "steps": 10, "warmup": 3,
-            "profile": False, "eval-envs": 100}
+            "profile": False, "eval-envs": 100, "compare": None}
     overrides, i = [], 0
     while i < len(args):
         arg = args[i]
@@ -78,6 +82,10 @@ def parse(args: list[str]) -> tuple[dict, list[str]]:
 
 
 def _flag_value(flag: str, value: str):
+    if flag == "--compare":
+        if not value.startswith("perf.") or "=" not in value:
+            raise UserError(f"bench train --compare={value}: expected {FLAGS[flag]}")
+        return value
     if flag in ("--steps", "--warmup", "--eval-envs"):
         low = 1 if flag == "--steps" else 0
         if not value.isdigit() or int(value) < low:
@@ -122,13 +130,17 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
                                                                   optim.grad_clip, device), len(few))
     del bare_model
 
-    local = OmegaConf.merge(cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
     memory.reset()
-    with start_run(local, stage, "bench", work / "runs") as run:
-        result = train(VLATraining(prepared.model), prepared.make_batch, len(prepared.sequences), optim,
-                       work / f"{cfg.ablation}-{stage}", run, seed=cfg.seed, device=device, desc=f"{cfg.ablation} {stage}",
-                       prefetch=cfg.perf.prefetch)
+    result = _framework(cfg, stage, prepared, optim, work / f"{cfg.ablation}-{stage}", device)
     peak_gb, base_gb = memory.read(), memory.base
+    compared = {}
+    if opts["compare"]:
+        lever = OmegaConf.merge(cfg, OmegaConf.from_dotlist([opts["compare"]]))
+        other = STAGE_MODULES[stage].setup(StageContext(cfg=lever, store=ctx.store, inputs=inputs, device=device))
+        other_step = throughput.median_after(
+            _framework(lever, stage, other, optim, work / f"{cfg.ablation}-{stage}-compare", device).step_seconds,
+            opts["warmup"])
+        compared = {"compare": opts["compare"], "compare_step_s": other_step}
 
     step = throughput.median_after(result.step_seconds, opts["warmup"])
     bare_step = throughput.median_after(bare, opts["warmup"])
@@ -147,8 +159,17 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
         "bare_peak_memory_gb": bare_peak, "bare_step_memory_gb": bare_peak - bare_base,
         "flops_per_step": flops, "mfu": flops / step / peak["flops_per_s"], "bare_mfu": flops / bare_step / peak["flops_per_s"],
         **({"profile": top} if top is not None else {}),
+        **({**compared, "compare_speedup": step / compared["compare_step_s"]} if compared else {}),
         **(policy_decisions(cfg, ctx, prepared.model, opts["eval-envs"]) if stage == "finetune" and opts["eval-envs"] else {}),
     }
+
+
+def _framework(cfg: DictConfig, stage: str, prepared, optim, work: Path, device: torch.device):
+    """`cowvla.training.loop.train` as the stage runs it, its tracking local to the bench."""
+    local = OmegaConf.merge(cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
+    with start_run(local, stage, "bench", work.parent / "runs") as run:
+        return train(VLATraining(prepared.model), prepared.make_batch, len(prepared.sequences), optim, work, run,
+                     seed=cfg.seed, device=device, desc=f"{cfg.ablation} {stage}", prefetch=cfg.perf.prefetch)
 
 
 def policy_decisions(cfg: DictConfig, ctx: StageContext, model, num_envs: int, decisions: int = 3) -> dict:
@@ -195,6 +216,8 @@ def table(rows: list[dict], peak: dict) -> str:
                      f"{r['padding_fraction']:>6.1%}{r['step_memory_gb']:>8.3f}{r['flops_per_step'] / 1e9:>8.2f}{r['mfu']:>7.1%}")
     lines.append(f"matmul peak: {peak['flops_per_s'] / 1e9:.1f} GFLOP/s ({peak['dtype']} {peak['size']}^3, "
                  f"{peak['threads']} thread(s)); mem GB: peak RSS during the steps minus RSS before them")
+    lines += [f"{r['compare']}: {r['variant']} {r['stage']} step {1e3 * r['compare_step_s']:.1f} ms against "
+              f"{1e3 * r['step_s']:.1f} ms, x{r['compare_speedup']:.2f} the speed" for r in rows if "compare" in r]
     lines += [f"policy decisions/s, {r['eval_envs']} environments deciding together: {r['variant']} "
               f"{r['decisions_per_s']:.1f}" for r in rows if "decisions_per_s" in r]
     lines += [f"  {line}" for line in targets(rows)]
@@ -216,6 +239,8 @@ def targets(rows: list[dict]) -> list[str]:
 def bench_train_command(args: list[str]) -> dict:
     opts, overrides = parse(args)
     base = compose(overrides)
+    if opts["compare"]:
+        compose([*overrides, opts["compare"]])  # a bad lever ends here, before anything runs
     if base.threads > 0:
         torch.set_num_threads(base.threads)
     peak = throughput.matmul_peak(pick_device(base.device))

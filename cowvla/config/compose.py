@@ -139,6 +139,8 @@ def validate(cfg: DictConfig) -> None:
     _choice("artifacts.on_damage", cfg.artifacts.on_damage, DAMAGE_POLICIES)
     _choice("perf.attention", cfg.perf.attention, ("sdpa", "eager"))
     _choice("perf.shard", cfg.perf.shard, ("none", "fsdp2"))
+    _check(not (cfg.perf.compile and cfg.perf.shard == "fsdp2"),
+           "perf.compile=true with perf.shard=fsdp2: compiling sharded layers is untested here; use one of them")
     if pre.layout == "latent_action":
         _check(cfg.lam.kind != "none", "pretrain.layout=latent_action needs lam=lapa or lam=villa_x")
     if pre.target == "wan":

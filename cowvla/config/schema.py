@@ -220,6 +220,7 @@ class PerfConf:
 
     prefetch: bool = MISSING  # collate the next batch on a background thread
     attention: str = MISSING  # sdpa | eager
+    compile: bool = MISSING  # torch.compile each decoder layer
     shard: str = MISSING  # none | fsdp2 (cowvla.training.sharding)
 
 

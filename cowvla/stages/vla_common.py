@@ -51,6 +51,9 @@ def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_
     model = VLADecoder(config, layout)
     # How attention is computed, not what: perf.* never enters an artifact key.
     model.lm.set_attn_implementation(cfg.perf.attention)
+    if cfg.perf.compile:  # every layer runs the same code: one graph, any sequence length (dynamic)
+        for layer in sharding.transformer_layers(model):
+            layer.compile(dynamic=True)
     return model
 
 

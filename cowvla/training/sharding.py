@@ -41,14 +41,19 @@ def shard(model: torch.nn.Module, method: str = "training_losses") -> None:
     ``method`` is the model's entry point (the training loop calls ``training_losses``, not
     ``forward``): FSDP gathers the root's weights around it.
     """
-    layer_classes = {name for m in model.modules() for name in getattr(m, "_no_split_modules", None) or ()}
-    layers = [m for m in model.modules() if type(m).__name__ in layer_classes]
+    layers = transformer_layers(model)
     if not layers:
         raise ValueError(f"perf.shard=fsdp2: {type(model).__name__} names no transformer layer class to shard")
     for layer in layers:
         fully_shard(layer)
     fully_shard(model)
     register_fsdp_forward_method(model, method)
+
+
+def transformer_layers(model: torch.nn.Module) -> list[torch.nn.Module]:
+    """The backbone's transformer layers: the classes a Hugging Face model names in ``_no_split_modules``."""
+    classes = {name for m in model.modules() for name in getattr(m, "_no_split_modules", None) or ()}
+    return [m for m in model.modules() if type(m).__name__ in classes]
 
 
 def is_sharded(model: torch.nn.Module) -> bool:

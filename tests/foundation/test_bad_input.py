@@ -102,6 +102,7 @@ CATALOGUE = [
     ("bench-train-unknown-variant", ["bench", "train", "--variants", "motion,nope"],
      "bench train --variants=motion,nope: nope is not one of", None),
     ("bench-train-bad-steps", ["bench", "train", "--steps", "0"], "bench train --steps=0: expected timed steps, an integer >= 1", None),
+    ("bench-train-bad-compare", ["bench", "train", "--compare", "threads=2"], "bench train --compare=threads=2: expected one perf.KEY=VALUE override", None),
     ("data-no-action", ["data"], "data: expected one of generate, info", None),
     ("artifacts-no-action", ["artifacts"], "artifacts: expected one of verify", None),
     ("artifacts-unknown", ["artifacts", "verify", "vq/0123"], "artifacts verify vq/0123: no such artifact", None),
@@ -132,6 +133,7 @@ CATALOGUE = [
     ("unknown-verify-level", ["train", "artifacts.verify=sometimes"], "artifacts.verify=sometimes: expected one of size, full", None),
     ("unknown-attention", ["train", "perf.attention=flash"], "perf.attention=flash: expected one of sdpa, eager", None),
     ("unknown-shard", ["train", "perf.shard=fsdp"], "perf.shard=fsdp: expected one of none, fsdp2", None),
+    ("compile-with-fsdp2", ["train", "perf.compile=true", "perf.shard=fsdp2"], "perf.compile=true with perf.shard=fsdp2: compiling sharded", None),
     ("unknown-force-stage", ["train", "stages.force=[finetuning]"], "stages.force: unknown stage(s) ['finetuning']", None),
     ("incompatible-choices", ["train", "+ablation=motion_cot", "lme=wan"], "pretrain.target=motion needs lme=vidtwin", None),
     # files the overrides point at
