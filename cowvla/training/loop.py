@@ -5,8 +5,8 @@ a ``make_batch(indices)`` function, and its optimisation config. The loop owns A
 linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU),
 DistributedDataParallel when the stage is trained by every rank of a torchrun job (``world``;
 see `cowvla.training.distributed`) or FSDP2 with ``shard="fsdp2"`` (`cowvla.training.sharding`),
-a progress bar with loss and throughput, periodic metrics,
-atomic checkpoints (rank 0 writes, every rank resumes from them), and the NaN/Inf guard. An
+a progress bar with loss and throughput, periodic metrics, atomic checkpoints (rank 0 writes,
+every rank resumes from them), and the NaN/Inf guard. An
 optional adversary (the extractor's PatchGAN discriminator) is stepped after the generator with
 its own optimizer. ``prefetch`` collates the next batch on a background thread while this one
 trains (a `cowvla bench train` lever).
@@ -31,8 +31,8 @@ import torch
 from tqdm import tqdm
 
 from cowvla.errors import NonFiniteLossError
-from cowvla.training.batches import BatchOrder
 from cowvla.training import sharding
+from cowvla.training.batches import BatchOrder
 from cowvla.training.checkpoint import CHECKPOINT_NAME, load_checkpoint, training_state, write_checkpoint
 from cowvla.training.distributed import SINGLE, World, mean
 from cowvla.training.seed import seed_everything
