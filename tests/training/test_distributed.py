@@ -5,7 +5,8 @@ rebuilt by ``torchrun --nproc_per_node=2 -m cowvla train`` at the same global ba
 alone builds and writes; both ranks train, with DDP or with FSDP2 (``perf.shard=fsdp2``).
 Tolerance: each rank's loss is the mean over its own half of the batch's supervised tokens, so
 the mean over ranks differs from the one process's token-weighted mean by the halves' token
-counts: 0.2 % on this chain; 1 % is allowed. A job killed after a checkpoint resumes from it.
+counts: up to 0.7 % on this chain (FSDP2's curve is DDP's to the 4th decimal); 1 % is allowed.
+A job killed after a checkpoint resumes from it.
 """
 
 import json
