@@ -9,9 +9,9 @@ gathered for its forward and backward only. Gradients are averaged over the rank
 
 What leaves the job is never sharded: the saved decoder and the checkpoints hold full state
 dicts, gathered onto rank 0's CPU (`full_state_dict`, `FullModel`, `FullOptimizer`). The decoder
-is written as a one-process run writes it and loads without FSDP; a checkpoint's weights are
-too, its AdamW state is keyed by parameter name (not by index), and it resumes on any number
-of ranks with ``perf.shard=fsdp2``.
+is written as a one-process run writes it and loads without FSDP. A checkpoint holds the full
+weights too, with the AdamW state keyed by parameter name (not by index), and resumes on any
+number of ranks with ``perf.shard=fsdp2``.
 """
 
 from __future__ import annotations
@@ -51,7 +51,8 @@ def shard(model: torch.nn.Module, method: str = "training_losses") -> None:
 
 
 def transformer_layers(model: torch.nn.Module) -> list[torch.nn.Module]:
-    """The backbone's transformer layers: the classes a Hugging Face model names in ``_no_split_modules``."""
+    """The backbone's transformer layers: the classes a Hugging Face model names in ``_no_split_modules``
+    (what FSDP2 shards one by one, and what ``perf.compile`` compiles)."""
     classes = {name for m in model.modules() for name in getattr(m, "_no_split_modules", None) or ()}
     return [m for m in model.modules() if type(m).__name__ in classes]
 
