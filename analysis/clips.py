@@ -132,16 +132,20 @@ def demo_clips(cfg: DictConfig, inputs: LMEInputs):
         raise UserError(f"{inputs.data.path / 'demos'}: no demo has the {steps[-1] + 1} frames of a clip")
     motion = np.stack([demos.frames(e, t + steps) for e, t, _ in windows])  # (B, f, H, W, 3)
     structure = np.repeat(motion[:, :1], len(steps), axis=1)  # first frame held for f frames
-    chunks = [decode_pairs(extractor, structure[i : i + ENCODE_BATCH], motion[i : i + ENCODE_BATCH], device)
+    partner = np.roll(motion, 1, axis=0)  # demo b's motion swap takes demo b-1's motion
+    chunks = [decode_pairs(extractor, structure[i : i + ENCODE_BATCH], motion[i : i + ENCODE_BATCH],
+                           partner[i : i + ENCODE_BATCH], device)
               for i in range(0, len(motion), ENCODE_BATCH)]
     decodes = {name: np.concatenate([c[name] for c in chunks]) for name in chunks[0]}
     return demos, windows, steps, motion, structure, decodes
 
 
-def decode_pairs(extractor, structure: np.ndarray, motion: np.ndarray, device) -> dict[str, np.ndarray]:
-    """Every decode of (structure clip, motion clip) pairs the figures use, as uint8 clips."""
+def decode_pairs(extractor, structure: np.ndarray, motion: np.ndarray, partner: np.ndarray, device) -> dict[str, np.ndarray]:
+    """Every decode of (structure clip, motion clip) pairs the figures use, as uint8 clips;
+    ``motion_swap`` is the motion clip decoded with the motion of the ``partner`` clip."""
     enc_s = extractor.encode(to_clips(structure, device))
     enc_m = extractor.encode(to_clips(motion, device))
+    enc_p = extractor.encode(to_clips(partner, device))
     decodes = {
         "cross": extractor.decode(enc_s.z_s, enc_m.z_m_h, enc_m.z_m_w),
         "structure_recon": extractor.decode(enc_s.z_s, enc_s.z_m_h, enc_s.z_m_w),
@@ -149,5 +153,6 @@ def decode_pairs(extractor, structure: np.ndarray, motion: np.ndarray, device) -
         "recon": extractor.decode(enc_m.z_s, enc_m.z_m_h, enc_m.z_m_w),
         "motion_only": extractor.decode_motion_only(enc_m.z_m_h, enc_m.z_m_w),
         "s_recon": extractor.decode_structure_only(enc_m.z_s),
+        "motion_swap": extractor.decode(enc_m.z_s, enc_p.z_m_h, enc_p.z_m_w),
     }
     return {name: from_clips(clips) for name, clips in decodes.items()}

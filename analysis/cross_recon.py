@@ -259,6 +259,14 @@ def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
                    shuffled_mean=float(shuffled.mean()), shuffled_p95=float(np.percentile(shuffled, 95)),
                    clip_mask_area=float(arm.mean()), clip_mask_fraction=_safe(mask_fraction, result.mean_map, arm),
                    clip_shuffled_mean=float(shuffled_clip.mean()))
+        # Motion swap: the demo decoded with demo b-1's motion. Where it differs from the demo's
+        # own reconstruction, one arm should leave and the other appear: both arms' regions.
+        p = (b - 1) % len(windows)
+        swap = analyze_cross_recon(dec["recon"][b], dec["motion_swap"][b]).diff
+        swap_region = mask[t0 + steps] | masks[p][windows[p][1] + steps]
+        swap_shuffled = np.atleast_1d(_safe(shuffled_mask_baseline, swap, swap_region, rng))
+        row.update(swap_mask_area=float(swap_region.mean()), swap_mask_fraction=_safe(mask_fraction, swap, swap_region),
+                   swap_shuffled_mean=float(swap_shuffled.mean()), swap_abs_change=float(swap.mean()))
         for name, base in (("vs_input", structure[b]), ("vs_structure_only", dec["structure_only"][b])):
             row[f"mask_fraction_{name}"] = _safe(mask_fraction, analyze_cross_recon(base, dec["cross"][b]).diff, region)
         try:

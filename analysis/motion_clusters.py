@@ -6,7 +6,9 @@ with its mean 2-D trajectory and 95 % confidence band, (b) two example clips × 
 cluster. The recipe follows the appendix text: per-frame motion features → accumulated
 frame-wise differences → resampled to a fixed length → standardised globally → PCA, first two
 components as a 2-D trajectory per clip → unsupervised clustering. `cluster_purity` (agreement
-of clusters with task labels) goes beyond the paper, which only inspects clusters by eye.
+of clusters with task labels) goes beyond the paper, which only inspects clusters by eye, and so
+do the linear probes of the end effector's displacement from z_m and z_s
+(`cowvla.metrics.motion_probe`, on the same demo clips as the lme stage's metrics).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from analysis.sources import LMEInputs, find_lme
 from cowvla.data.lerobot import LeRobotDataset
 from cowvla.envs.tabletop import all_tasks
 from cowvla.errors import UserError
+from cowvla.metrics.motion_probe import motion_probes
 from cowvla.stages.lme import load_extractor
 from cowvla.training.loop import pick_device
 
@@ -242,6 +245,9 @@ def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
     panel_b = plot_cluster_examples(result, list(clips), out, seed=a.seed)
     metrics = {"purity": result.purity, "explained_variance_pc1": float(result.explained_variance[0]),
                "explained_variance_pc2": float(result.explained_variance[1]), "n_clips": len(clips), "k": a.k}
+    lme_config = inputs.lme.manifest["config"]
+    metrics.update(motion_probes(extractor, LeRobotDataset(inputs.data.path / "demos"), steps,
+                                 lme_config["lme"].get("probe_clips") or 512, lme_config["seed"], device))
     summary = write_json(out / "motion_clusters.json", {
         **metrics, "tasks": len(set(labels)), "cluster_sizes": np.bincount(result.labels, minlength=a.k).tolist(),
         "feature_dim": int(features.shape[-1]), "lme": str(inputs.lme.path),

@@ -5,5 +5,6 @@ clip_stride: 1
 generic_steps: 0    # > 0: pre-train on generic video first, then adapt on robot video (Table 5)
 disc_lr: 2.0e-4
 holdout_clips: 16
+probe_clips: 512     # demo clips of the z_m / z_s -> end-effector displacement probes; 0: none
 # 1,000 steps at lr 1e-3: a cpu budget at which swapping the motion latent changes the arm region.
 optim: {steps: 1000, batch_size: 8, lr: 1.0e-3, weight_decay: 0.0, warmup_steps: 20, grad_clip: 1.0, ckpt_every: 100, log_every: 10}

@@ -60,6 +60,9 @@ model:
     structure_latent_channels: 4
     motion_down_blocks: 1
     motion_latent_channels: 8
+    motion_fusion: sum
+    motion_from_residual: false
+    still_structure_prob: 0.0
     sample_posterior: true
     logvar_min: -30.0
     logvar_max: 20.0

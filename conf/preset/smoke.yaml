@@ -14,7 +14,7 @@ tokenizer:
   vq: {optim: {steps: 5, batch_size: 8, warmup_steps: 1, ckpt_every: 2, log_every: 1}, holdout_frames: 16, max_train_frames: 256}
   fast: {vocab_size: 300}
   text: {vocab_size: 128}
-lme: {optim: {steps: 3, batch_size: 2, warmup_steps: 1, ckpt_every: 2, log_every: 1}, holdout_clips: 2}
+lme: {optim: {steps: 3, batch_size: 2, warmup_steps: 1, ckpt_every: 2, log_every: 1}, holdout_clips: 2, probe_clips: 16}
 lam: {optim: {steps: 3, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}}
 pretrain:
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
@@ -68,6 +68,9 @@ model:
     structure_latent_channels: 2
     motion_down_blocks: 1
     motion_latent_channels: 2
+    motion_fusion: sum
+    motion_from_residual: false
+    still_structure_prob: 0.0
     sample_posterior: true
     logvar_min: -30.0
     logvar_max: 20.0

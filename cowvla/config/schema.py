@@ -104,6 +104,7 @@ class LMEConf:
     disc_lr: float = MISSING
     optim: OptimConf = field(default_factory=OptimConf)
     holdout_clips: int = MISSING
+    probe_clips: int = 0  # VidTwin: demo clips of the z_m / z_s displacement probes (0: no probes)
 
 
 @dataclass

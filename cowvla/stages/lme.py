@@ -3,7 +3,10 @@
 Trains on clips of ``lme.clip_len`` (f) consecutive frames of the robot ``video`` split. With
 ``lme.generic_steps > 0`` it first trains on the non-robot ``generic`` split and keeps that
 checkpoint too (``generic_model/``), then adapts on robot video: the two ends of the paper's
-Table 5. The generic phase's training state lives in the scratch folder, outside the artifact. Reports PSNR/SSIM of reconstructions of held-out robot clips.
+Table 5. The generic phase's training state lives in the scratch folder, outside the artifact.
+Reports PSNR/SSIM of reconstructions of held-out robot clips, how much swapping each latent
+changes them, and (VidTwin) how well linear probes read the end effector's displacement from
+z_m and from z_s of demo clips (`cowvla.metrics.motion_probe`).
 """
 
 from __future__ import annotations
@@ -19,8 +22,10 @@ from omegaconf import DictConfig
 
 from cowvla.artifacts import SCRATCH_DIR
 from cowvla.data.frames import SplitFrames, load_split, to_tensor
+from cowvla.data.lerobot import LeRobotDataset
 from cowvla.data.samplers import window_starts
 from cowvla.metrics.image import psnr, ssim
+from cowvla.metrics.motion_probe import motion_probes
 from cowvla.models.lme.config import LMEConfig, VAELossConfig, WanConfig
 from cowvla.models.lme.losses import VAELoss
 from cowvla.models.lme.vidtwin import LatentMotionExtractor
@@ -143,6 +148,9 @@ def build(ctx: StageContext, out: Path) -> dict:
         if cfg.lme.kind == "vidtwin" and len(clip) > 1:
             effects = extractor.swap_effects(clip)
             metrics.update(holdout_structure_effect=effects["structure"], holdout_motion_effect=effects["motion"])
+    if cfg.lme.kind == "vidtwin" and cfg.lme.probe_clips > 0:
+        demos = LeRobotDataset(ctx.input_path("data") / "demos")
+        metrics.update(motion_probes(extractor, demos, np.arange(f) * stride, cfg.lme.probe_clips, cfg.seed, ctx.device))
     metrics["train_samples_per_s"] = result.samples_per_s
     metrics["latent_dim"] = EXTRACTORS[cfg.lme.kind].latent_dim(extractor.config)
     extractor.save_pretrained(out / MODEL_DIR)

@@ -53,6 +53,16 @@ class LMEConfig:
         motion_down_blocks: stride-2 conv blocks of the motion branch (VidTwin
             ``motion_num_blocks``); h_m = w_m = h / 2**motion_down_blocks.
         motion_latent_channels: d_m.
+        motion_fusion: how the decoder input gets z_m^h and z_m^w, each upsampled to a
+            (d_z, f, w) / (d_z, f, h) feature: ``sum`` broadcasts them along height / width and
+            adds them (VidTwin); ``product`` multiplies them, an outer product per channel and
+            frame, so a cell is driven only where its column's and its row's features both are.
+        motion_from_residual: the motion branch reads z minus its mean over the clip's frames
+            (what changes), instead of z itself (VidTwin), so the static scene never reaches z_m.
+        still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
+            first frame held still (the motion still reads the moving clip), so the decoder must
+            draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
+            case. 0 (VidTwin): z_s always sees the clip the motion comes from.
         sample_posterior: in training mode ``forward`` decodes a posterior sample (VidTok's
             ``DiagonalGaussianRegularizer(sample=True)``); otherwise it decodes the mean.
         logvar_min: lower clamp of the posterior log-variance (LDM's DiagonalGaussian).
@@ -79,6 +89,9 @@ class LMEConfig:
     structure_latent_channels: int = 4
     motion_down_blocks: int = 1
     motion_latent_channels: int = 8
+    motion_fusion: str = "sum"
+    motion_from_residual: bool = False
+    still_structure_prob: float = 0.0
     sample_posterior: bool = False
     logvar_min: float = -30.0
     logvar_max: float = 20.0
@@ -109,6 +122,10 @@ class LMEConfig:
                 f"need qformer_layers >= 1 and qformer_cross_every >= 1, got {self.qformer_layers}, "
                 f"{self.qformer_cross_every}"
             )
+        if self.motion_fusion not in ("sum", "product"):
+            raise ValueError(f"motion_fusion={self.motion_fusion!r} must be 'sum' or 'product'")
+        if not 0.0 <= self.still_structure_prob <= 1.0:
+            raise ValueError(f"still_structure_prob={self.still_structure_prob} must lie in [0, 1]")
         if self.logvar_min >= self.logvar_max:
             raise ValueError(f"logvar_min={self.logvar_min} must be below logvar_max={self.logvar_max}")
 
@@ -159,6 +176,12 @@ class WanConfig:
         temporal_downsample: per downsampling whether time is halved too (diffusers spells it
             ``temperal_downsample``); exactly two entries must be true (4× in time), as the
             chunked encoder of diffusers assumes.
+        motion_from_residual: the motion branch reads z minus its mean over the clip's frames
+            (what changes), instead of z itself (VidTwin), so the static scene never reaches z_m.
+        still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
+            first frame held still (the motion still reads the moving clip), so the decoder must
+            draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
+            case. 0 (VidTwin): z_s always sees the clip the motion comes from.
         sample_posterior: in training mode ``forward`` decodes a posterior sample.
     """
 

@@ -149,7 +149,8 @@ class StructureBranch(nn.Module):
 
 
 class MotionBranch(nn.Module):
-    """z -> posteriors of (z_m^h, z_m^w), and (z_m^h, z_m^w) -> their summed decoder contribution."""
+    """z -> posteriors of (z_m^h, z_m^w), and (z_m^h, z_m^w) -> their decoder contribution
+    (summed or multiplied, ``motion_fusion``)."""
 
     def __init__(self, config: LMEConfig):
         super().__init__()
@@ -163,9 +164,12 @@ class MotionBranch(nn.Module):
         self.head = nn.Conv2d(d_z, 2 * d_m, 3, padding=1)
         self.embed = nn.Sequential(nn.Linear(d_m, d_z), nn.ReLU(), nn.Linear(d_z, d_z), nn.ReLU())
         self.up = nn.Sequential(nn.Linear(config.motion_size, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+        self.fusion, self.from_residual = config.motion_fusion, config.motion_from_residual
         he_init(self)
 
     def encode(self, z: torch.Tensor) -> tuple[DiagonalGaussian, DiagonalGaussian]:
+        if self.from_residual:
+            z = z - z.mean(dim=2, keepdim=True)  # only what changes over the clip's frames
         z_prime = self.down(z)  # z′: (B, d_z, f, h_m, w_m)
         mean_over_h = z_prime.mean(dim=3)  # μ_h(z′): (B, d_z, f, w_m)
         mean_over_w = z_prime.mean(dim=4)  # μ_w(z′): (B, d_z, f, h_m)
@@ -180,7 +184,7 @@ class MotionBranch(nn.Module):
     def expand(self, z_m_h: torch.Tensor, z_m_w: torch.Tensor) -> torch.Tensor:
         v_h = self._expand_axis(z_m_h).unsqueeze(3)  # (B, d_z, f, 1, w): constant along height
         v_w = self._expand_axis(z_m_w).unsqueeze(4)  # (B, d_z, f, h, 1): constant along width
-        return v_h + v_w  # (B, d_z, f, h, w)
+        return v_h * v_w if self.fusion == "product" else v_h + v_w  # (B, d_z, f, h, w)
 
 
 class LatentMotionExtractor(Pretrained, nn.Module):
@@ -208,11 +212,19 @@ class LatentMotionExtractor(Pretrained, nn.Module):
                 f"LME expects clips of shape (B, {', '.join(map(str, expected))}), got {tuple(clip.shape)}"
             )
 
-    def encode(self, clip: torch.Tensor, sample: bool = False, generator: torch.Generator | None = None) -> LMEEncoding:
-        """``clip`` (B, C, f, H, W) in [-1, 1] -> latents; posterior means unless ``sample``."""
+    def encode(self, clip: torch.Tensor, sample: bool = False, generator: torch.Generator | None = None,
+               still_structure: torch.Tensor | None = None) -> LMEEncoding:
+        """``clip`` (B, C, f, H, W) in [-1, 1] -> latents; posterior means unless ``sample``.
+
+        ``still_structure`` (B,) bool: these clips take z_s from their first frame held still.
+        """
         self._check_clip(clip)
         z = self.encoder(clip)  # (B, d_z, f, h, w)
-        post_s = self.structure.encode(z)
+        z_structure = z
+        if still_structure is not None and still_structure.any():
+            still = clip[still_structure, :, :1].expand(-1, -1, clip.shape[2], -1, -1)
+            z_structure = z.index_put((still_structure,), self.encoder(still))
+        post_s = self.structure.encode(z_structure)
         post_h, post_w = self.motion.encode(z)
         pick = (lambda p: p.sample(generator)) if sample else (lambda p: p.mean)
         return LMEEncoding(pick(post_s), pick(post_h), pick(post_w), post_s, post_h, post_w)
@@ -269,8 +281,12 @@ class LatentMotionExtractor(Pretrained, nn.Module):
         return {name: float((out.clamp(-1, 1) - base.clamp(-1, 1)).abs().mean() * 127.5) for name, out in swapped.items()}
 
     def forward(self, clip: torch.Tensor) -> LMEOutput:
-        """Reconstruct ``clip``; decodes a posterior sample in training mode if ``sample_posterior``."""
-        enc = self.encode(clip, sample=self.training and self.config.sample_posterior)
+        """Reconstruct ``clip``; in training mode decodes a posterior sample if ``sample_posterior``,
+        and takes z_s of a ``still_structure_prob`` share of the clips from their first frame."""
+        still = None
+        if self.training and self.config.still_structure_prob > 0:
+            still = torch.rand(len(clip), device=clip.device) < self.config.still_structure_prob
+        enc = self.encode(clip, sample=self.training and self.config.sample_posterior, still_structure=still)
         return LMEOutput(recon=self.decode(enc.z_s, enc.z_m_h, enc.z_m_w), enc=enc, kl=enc.kl())
 
     def last_layer(self) -> nn.Parameter:
