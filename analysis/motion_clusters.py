@@ -247,7 +247,7 @@ def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
                "explained_variance_pc2": float(result.explained_variance[1]), "n_clips": len(clips), "k": a.k}
     lme_config = inputs.lme.manifest["config"]
     metrics.update(motion_probes(extractor, LeRobotDataset(inputs.data.path / "demos"), steps,
-                                 lme_config["lme"].get("probe_clips") or 512, lme_config["seed"], device))
+                                 lme_config["lme"].get("probe_clips") or 512, lme_config.get("seed", a.seed), device))
     summary = write_json(out / "motion_clusters.json", {
         **metrics, "tasks": len(set(labels)), "cluster_sizes": np.bincount(result.labels, minlength=a.k).tolist(),
         "feature_dim": int(features.shape[-1]), "lme": str(inputs.lme.path),

@@ -22,6 +22,7 @@ from cowvla.data.lerobot import LeRobotDataset
 
 ALPHAS = np.logspace(-1, 5, 13)  # standardised features: from almost no shrinkage to almost none left
 ENCODE_BATCH = 16
+MIN_CLIPS = 8  # fewer leave too few rows to fit and score a probe
 
 
 def probe_r2(features: np.ndarray, targets: np.ndarray, test_fraction: float = 0.25, seed: int = 0) -> float:
@@ -31,8 +32,8 @@ def probe_r2(features: np.ndarray, targets: np.ndarray, test_fraction: float = 0
     chosen by leave-one-out on the training rows (RidgeCV); features are standardised on them.
     """
     n = len(features)
-    if n != len(targets) or n < 8:
-        raise ValueError(f"need at least 8 rows and as many targets, got {n} features and {len(targets)} targets")
+    if n != len(targets) or n < MIN_CLIPS:
+        raise ValueError(f"need at least {MIN_CLIPS} rows and as many targets, got {n} features and {len(targets)} targets")
     order = np.random.default_rng(seed).permutation(n)
     n_test = max(2, int(round(n * test_fraction)))
     test, train = order[:n_test], order[n_test:]
@@ -53,8 +54,11 @@ def demo_clip_starts(demos: LeRobotDataset, span: int, n: int, seed: int = 0) ->
 def motion_probes(extractor, demos: LeRobotDataset, steps: np.ndarray, n_clips: int = 512, seed: int = 0,
                   device: torch.device | str = "cpu") -> dict[str, float]:
     """``probe_zm_r2`` and ``probe_zs_r2``: held-out R² of the end-effector displacement over a
-    clip from the posterior means of its z_m and of its z_s. ``steps`` are the clip's frame offsets."""
+    clip from the posterior means of its z_m and of its z_s (NaN with fewer than 8 demos long
+    enough for a clip). ``steps`` are the clip's frame offsets."""
     windows = demo_clip_starts(demos, int(steps[-1]) + 1, n_clips, seed)
+    if len(windows) < MIN_CLIPS:
+        return {"probe_zm_r2": float("nan"), "probe_zs_r2": float("nan"), "probe_clips": float(len(windows))}
     z_m, z_s, shift = [], [], []
     for i in range(0, len(windows), ENCODE_BATCH):
         batch = windows[i : i + ENCODE_BATCH]

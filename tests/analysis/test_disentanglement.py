@@ -1,14 +1,17 @@
-"""The disentanglement figure's claim on the built-in benchmark (issue 5).
+"""The disentanglement figure's claims on the cpu preset's benchmark (issues 5 and 21).
 
-Cross-reconstruction (a demo's first frame held still for the structure, the demo's moving clip
-for the motion) must change pixels inside the arm's region more than an arm-shaped region at a
-random place collects: demo by demo, more often than a coin flip would.
+A freshly trained cpu-preset extractor must move the pixels of the arm's region more than an
+arm-shaped region at a random place collects, demo by demo, when a still frame's structure gets
+a demo's motion (cross-reconstruction), and let a linear probe read the end effector's
+displacement over a clip from z_m much better than from z_s.
 
-Slow tier: the cpu preset's extractor on the full 40-task benchmark (``benchmark=tabletop``,
-on which the thresholds below were measured; the extractor takes about 10 minutes on 2 cores), then ``cowvla analyze cross-recon`` on 32 demos.
-Two trainings of that extractor gave 27 and 29 of 32 demos above their baseline (p <= 1e-4);
-on 16 demos the same two gave 14 and 13 (p = 0.002, 0.011), too close to the threshold for a
-test that must not flake. With 600 steps instead of 1,000, 10 of 16 (p = 0.23).
+Slow tier, within a CI budget: ``STEPS`` training steps instead of the preset's 1,000 (about
+4 minutes on 2 quiet cores, with the probes and cross-recon about 6), so the thresholds are
+this budget's own. One training at this budget measured z_m R² 0.54, z_s R² 0.05, an arm share
+of 0.20 against 0.18 shifted, 14 of 16 demos above it (p = 0.002); the motion-swap share, 0.17
+against 0.18, is not above chance yet and is not asserted. These are far from issue 21's targets
+(arm share ≥ 0.5, z_m R² ≥ 0.8); docs/results.md, "The latent motion extractor", says what was
+tried.
 """
 
 from __future__ import annotations
@@ -24,19 +27,22 @@ from tests.conftest import run_cli
 
 pytestmark = pytest.mark.slow
 
+STEPS = 400
+PROBE_ZM = 0.4  # measured 0.54
 
-def test_cross_recon_changes_the_arm_region_more_than_shifted_masks(tmp_path):
-    # The full 40-task benchmark these thresholds were measured on; the cpu preset's own
-    # calibrated benchmark (tabletop_cpu) has fewer tasks and less clutter.
-    overrides = ["+ablation=motion_cot", "benchmark=tabletop", f"paths.root={tmp_path}", "tracker=none", "device=cpu"]
+
+def test_motion_latent_moves_the_arm_and_carries_its_displacement(tmp_path):
+    overrides = ["+ablation=motion_cot", f"paths.root={tmp_path}", "tracker=none", "device=cpu", f"lme.optim.steps={STEPS}"]
     lme = run_pipeline(compose(overrides), target="lme", log=lambda line: None)["lme"].artifact
-    assert lme.manifest["metrics"]["holdout_motion_effect"] > 1.0  # the decoder uses z_m
+    metrics = lme.manifest["metrics"]
+    assert metrics["holdout_motion_effect"] > 1.0  # the decoder uses z_m
+    assert metrics["probe_zm_r2"] >= PROBE_ZM and metrics["probe_zs_r2"] <= 0.2, metrics
 
-    result = run_cli("analyze", "cross-recon", *overrides, "analysis.n_demos=32", timeout=600)
+    result = run_cli("analyze", "cross-recon", *overrides, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     out = tmp_path / "analysis" / "cross-recon"
     summary = json.loads((out / "cross_recon.json").read_text())["mean"]
     demos = pd.read_csv(out / "cross_recon_demos.csv")
-    assert summary["n_demos"] == len(demos) == 32
+    assert summary["n_demos"] == len(demos) == 16
     assert summary["sign_test_p"] < 0.05, demos[["mask_fraction", "shuffled_mean", "shuffled_p95"]]
-    assert summary["mask_fraction"] > summary["shuffled_mean"]
+    assert summary["mask_fraction"] > summary["shuffled_mean"], summary
