@@ -52,8 +52,9 @@ model:
     structure_latent_channels: 4
     motion_down_blocks: 1
     motion_latent_channels: 8
+    # Issue 21's levers, off: neither product fusion nor still-frame structure beat these
+    # settings at 400 steps (docs/results.md).
     motion_fusion: sum
-    motion_from_residual: false
     still_structure_prob: 0.0
     sample_posterior: false
     logvar_min: -30.0

@@ -61,7 +61,6 @@ model:
     motion_down_blocks: 1
     motion_latent_channels: 8
     motion_fusion: sum
-    motion_from_residual: false
     still_structure_prob: 0.0
     sample_posterior: true
     logvar_min: -30.0

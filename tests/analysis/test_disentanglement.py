@@ -5,9 +5,9 @@ arm-shaped region at a random place collects, demo by demo, when a still frame's
 a demo's motion (cross-reconstruction), and let a linear probe read the end effector's
 displacement over a clip from z_m much better than from z_s.
 
-Slow tier, within a CI budget: ``STEPS`` training steps instead of the preset's 1,000 (about
-4 minutes on 2 quiet cores, with the probes and cross-recon about 6), so the thresholds are
-this budget's own. One training at this budget measured z_m R² 0.54, z_s R² 0.05, an arm share
+Slow tier: ``STEPS`` training steps instead of the preset's 1,000, so the thresholds are this
+budget's own. It took 7.2 minutes of CPU time on one thread (22 minutes of wall time on a
+loaded 2-core machine). One training at this budget measured z_m R² 0.54, z_s R² 0.05, an arm share
 of 0.20 against 0.18 shifted, 14 of 16 demos above it (p = 0.002); the motion-swap share, 0.17
 against 0.18, is not above chance yet and is not asserted. These are far from issue 21's targets
 (arm share ≥ 0.5, z_m R² ≥ 0.8); docs/results.md, "The latent motion extractor", says what was

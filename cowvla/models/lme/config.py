@@ -57,8 +57,6 @@ class LMEConfig:
             (d_z, f, w) / (d_z, f, h) feature: ``sum`` broadcasts them along height / width and
             adds them (VidTwin); ``product`` multiplies them, an outer product per channel and
             frame, so a cell is driven only where its column's and its row's features both are.
-        motion_from_residual: the motion branch reads z minus its mean over the clip's frames
-            (what changes), instead of z itself (VidTwin), so the static scene never reaches z_m.
         still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
             first frame held still (the motion still reads the moving clip), so the decoder must
             draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
@@ -90,7 +88,6 @@ class LMEConfig:
     motion_down_blocks: int = 1
     motion_latent_channels: int = 8
     motion_fusion: str = "sum"
-    motion_from_residual: bool = False
     still_structure_prob: float = 0.0
     sample_posterior: bool = False
     logvar_min: float = -30.0
@@ -176,8 +173,6 @@ class WanConfig:
         temporal_downsample: per downsampling whether time is halved too (diffusers spells it
             ``temperal_downsample``); exactly two entries must be true (4× in time), as the
             chunked encoder of diffusers assumes.
-        motion_from_residual: the motion branch reads z minus its mean over the clip's frames
-            (what changes), instead of z itself (VidTwin), so the static scene never reaches z_m.
         still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
             first frame held still (the motion still reads the moving clip), so the decoder must
             draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training

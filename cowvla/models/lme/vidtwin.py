@@ -164,12 +164,10 @@ class MotionBranch(nn.Module):
         self.head = nn.Conv2d(d_z, 2 * d_m, 3, padding=1)
         self.embed = nn.Sequential(nn.Linear(d_m, d_z), nn.ReLU(), nn.Linear(d_z, d_z), nn.ReLU())
         self.up = nn.Sequential(nn.Linear(config.motion_size, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
-        self.fusion, self.from_residual = config.motion_fusion, config.motion_from_residual
+        self.fusion = config.motion_fusion
         he_init(self)
 
     def encode(self, z: torch.Tensor) -> tuple[DiagonalGaussian, DiagonalGaussian]:
-        if self.from_residual:
-            z = z - z.mean(dim=2, keepdim=True)  # only what changes over the clip's frames
         z_prime = self.down(z)  # z′: (B, d_z, f, h_m, w_m)
         mean_over_h = z_prime.mean(dim=3)  # μ_h(z′): (B, d_z, f, w_m)
         mean_over_w = z_prime.mean(dim=4)  # μ_w(z′): (B, d_z, f, h_m)

@@ -177,7 +177,7 @@ def test_branch_layers_start_from_he_init_and_the_qformer_keeps_its_own():
     assert ffn.weight.std().item() < 0.8 * (2 / ffn.in_features) ** 0.5  # PyTorch's default, not He
 
 
-def test_motion_fusion_and_residual_options():
+def test_motion_fusion_options():
     clips = torch.rand(2, 3, 4, 32, 32, generator=torch.Generator().manual_seed(0)) * 2 - 1
     torch.manual_seed(0)
     summed = LatentMotionExtractor(lme_config("smoke", motion_fusion="sum")).eval()
@@ -188,13 +188,6 @@ def test_motion_fusion_and_residual_options():
     v_w = product.motion._expand_axis(enc.z_m_w).unsqueeze(4)
     torch.testing.assert_close(product.motion.expand(enc.z_m_h, enc.z_m_w), v_h * v_w)  # outer product per channel
     torch.testing.assert_close(summed.motion.expand(enc.z_m_h, enc.z_m_w), v_h + v_w)
-    # Reading the residual over time, the motion branch ignores whatever is the same in every frame.
-    torch.manual_seed(0)
-    residual = LatentMotionExtractor(lme_config("smoke", motion_from_residual=True)).eval()
-    z = summed.encoder(clips)
-    static = torch.randn(*z.shape[:2], 1, *z.shape[3:]).expand_as(z)
-    torch.testing.assert_close(residual.motion.encode(z + static)[0].mean, residual.motion.encode(z)[0].mean)
-    assert not torch.allclose(summed.motion.encode(z + static)[0].mean, summed.motion.encode(z)[0].mean)
     with pytest.raises(ValueError, match="motion_fusion='concat' must be 'sum' or 'product'"):
         lme_config("cpu", motion_fusion="concat")
 
