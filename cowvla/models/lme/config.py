@@ -173,10 +173,6 @@ class WanConfig:
         temporal_downsample: per downsampling whether time is halved too (diffusers spells it
             ``temperal_downsample``); exactly two entries must be true (4× in time), as the
             chunked encoder of diffusers assumes.
-        still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
-            first frame held still (the motion still reads the moving clip), so the decoder must
-            draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
-            case. 0 (VidTwin): z_s always sees the clip the motion comes from.
         sample_posterior: in training mode ``forward`` decodes a posterior sample.
     """
 
