@@ -246,8 +246,11 @@ def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
     metrics = {"purity": result.purity, "explained_variance_pc1": float(result.explained_variance[0]),
                "explained_variance_pc2": float(result.explained_variance[1]), "n_clips": len(clips), "k": a.k}
     lme_config = inputs.lme.manifest["config"]
-    metrics.update(motion_probes(extractor, LeRobotDataset(inputs.data.path / "demos"), steps,
-                                 lme_config["lme"].get("probe_clips") or 512, lme_config.get("seed", a.seed), device))
+    # The extractor's own probe settings; an artifact from before the probes takes today's config.
+    probe_clips = lme_config["lme"].get("probe_clips", cfg.lme.probe_clips)
+    if probe_clips > 0:
+        metrics.update(motion_probes(extractor, LeRobotDataset(inputs.data.path / "demos"), steps, probe_clips,
+                                     lme_config.get("seed", a.seed), device))
     summary = write_json(out / "motion_clusters.json", {
         **metrics, "tasks": len(set(labels)), "cluster_sizes": np.bincount(result.labels, minlength=a.k).tolist(),
         "feature_dim": int(features.shape[-1]), "lme": str(inputs.lme.path),

@@ -37,4 +37,3 @@ def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_
     assert rows[("motion_cot", "pretrain")]["mean_length"] < rows[("motion_cot", "finetune")]["mean_length"]
     assert "fw/bare" in out and "matmul peak" in out and "framework / bare <= 1.10" in out
     assert "perf.prefetch=true: motion_cot pretrain step" in out
-
