@@ -39,10 +39,10 @@ def one_rank():
     dist.destroy_process_group()
 
 
-def _sharded_step(model: torch.nn.Module) -> torch.optim.Optimizer:
+def _sharded_step(model: torch.nn.Module, first_id: int = 0) -> torch.optim.Optimizer:
     sharding.shard(model)
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-2)
-    model.training_losses(torch.arange(12).reshape(2, 6), 0)[0].backward()
+    model.training_losses(torch.arange(first_id, first_id + 12).reshape(2, 6), 0)[0].backward()
     optimizer.step()
     return optimizer
 
@@ -67,7 +67,8 @@ def test_a_sharded_model_saves_and_checkpoints_its_full_state(one_rank, tmp_path
     ckpt = tmp_path / "last.safetensors"
     save_checkpoint(ckpt, 1, {"model": sharding.FullModel(model)}, {"model": sharding.FullOptimizer(model, optimizer)}, {})
     other = copy.deepcopy(plain)
-    other_optimizer = _sharded_step(other)  # different moments and weights until loaded
+    other_optimizer = _sharded_step(other, first_id=20)  # another batch: other weights and moments until loaded
+    assert any(not torch.equal(v, full[k]) for k, v in sharding.full_state_dict(other).items())
     assert load_checkpoint(ckpt, {"model": sharding.FullModel(other)},
                            {"model": sharding.FullOptimizer(other, other_optimizer)}, {}) == 1
     for k, v in sharding.full_state_dict(other).items():
