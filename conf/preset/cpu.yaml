@@ -52,10 +52,11 @@ model:
     structure_latent_channels: 4
     motion_down_blocks: 1
     motion_latent_channels: 8
-    # Issue 21's levers, off: neither product fusion nor still-frame structure beat these
-    # settings at 400 steps (docs/results.md).
+    # z_s of every training clip is taken from its first frame held still (VidTwin: from the clip),
+    # so the decoder must draw the motion from z_m; with the motion-weighted loss below this made
+    # z_m carry the arm's displacement (probe R² 0.83 against 0.54) at 400 steps (docs/results.md).
     motion_fusion: sum
-    still_structure_prob: 0.0
+    still_structure_prob: 1.0
     sample_posterior: false
     logvar_min: -30.0
     logvar_max: 20.0
@@ -70,9 +71,11 @@ model:
     temporal_downsample: [false, true, true]
     sample_posterior: true
   # A 64-wide PatchGAN on every frame makes a CPU step ~4x dearer and helps only late: off on CPU.
+  # In their place the L1 term weights the pixels that change over the clip (motion_weight, not in
+  # the paper); without it the decoder blurs the small moving arm away (docs/results.md).
   vae_loss: {rec_loss: l1, perceptual_weight: 0.0, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.0,
     disc_start: 0, disc_layers: 3, disc_channels: 64, adaptive_weight_max: 10000.0, adaptive_weight_eps: 0.0001,
-    kl_weight: 1.0e-06}
+    kl_weight: 1.0e-06, motion_weight: 4.0}
   lapa: {image_size: '${benchmark.image_size}', patch_size: 8, channels: 3, width: 64, heads: 4, mlp_ratio: 4, encoder_depth: 2,
     decoder_depth: 2, n_tokens: 4, codebook_size: 8, code_dim: 16, vq_decay: 0.8, commitment_weight: 0.25, dead_code_threshold_ratio: 0.1,
     frame_gap: 0.6}

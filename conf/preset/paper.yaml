@@ -80,7 +80,7 @@ model:
   # VidTwin's released loss weights, with the paper's KL weight; perceptual_weight > 0 needs LPIPS paths.
   vae_loss: {rec_loss: l1, perceptual_weight: 0.05, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.05,
     disc_start: 20001, disc_layers: 3, disc_channels: 64, adaptive_weight_max: 10000.0, adaptive_weight_eps: 0.0001,
-    kl_weight: 1.0e-06}
+    kl_weight: 1.0e-06, motion_weight: 0.0}
   lapa: {image_size: 224, patch_size: 8, channels: 3, width: 64, heads: 4, mlp_ratio: 4, encoder_depth: 2, decoder_depth: 2,
     n_tokens: 4, codebook_size: 8, code_dim: 16, vq_decay: 0.8, commitment_weight: 0.25, dead_code_threshold_ratio: 0.1,
     frame_gap: 0.6}

@@ -85,7 +85,7 @@ model:
   # Exercises every term that needs no downloaded weights.
   vae_loss: {rec_loss: l1, perceptual_weight: 0.0, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.05,
     disc_start: 0, disc_layers: 2, disc_channels: 8, adaptive_weight_max: 10000.0, adaptive_weight_eps: 0.0001,
-    kl_weight: 1.0e-06}
+    kl_weight: 1.0e-06, motion_weight: 0.0}
   lapa: {image_size: '${benchmark.image_size}', patch_size: 8, channels: 3, width: 64, heads: 4, mlp_ratio: 4, encoder_depth: 2,
     decoder_depth: 2, n_tokens: 4, codebook_size: 8, code_dim: 16, vq_decay: 0.8, commitment_weight: 0.25, dead_code_threshold_ratio: 0.1,
     frame_gap: 0.6}

@@ -2,8 +2,12 @@
 
 A ridge regression from the flattened z_m of a clip to the end effector's displacement over the
 clip (last frame minus first, in pixels), fitted on some demos and scored (R²) on others, says
-how much of the arm's motion is linearly in z_m. The same probe from z_s should score near zero:
-the structure latent holds the scene, not what moves in it. The clips come from the ``demos``
+how much of the arm's motion is linearly in z_m. The same probe from z_s should score low: the
+structure latent holds the scene, not what moves in it. Not zero, though: an expert's next moves
+follow from the scene it starts in (where the arm and the named object are), so a z_s that holds
+the scene predicts some of the displacement. ``probe_zs_still_r2`` measures that floor: the probe
+from z_s of the clip's first frame held still, which cannot see the motion. A z_s that carries the
+motion itself scores above it. The clips come from the ``demos``
 split, which the extractor never trains on (it trains on ``video``), one clip per demo, so the
 train and test clips never share an episode.
 """
@@ -53,21 +57,27 @@ def demo_clip_starts(demos: LeRobotDataset, span: int, n: int, seed: int = 0) ->
 @torch.no_grad()
 def motion_probes(extractor, demos: LeRobotDataset, steps: np.ndarray, n_clips: int = 512, seed: int = 0,
                   device: torch.device | str = "cpu") -> dict[str, float]:
-    """``probe_zm_r2`` and ``probe_zs_r2``: held-out R² of the end-effector displacement over a
-    clip from the posterior means of its z_m and of its z_s (NaN with fewer than 8 demos long
-    enough for a clip). ``steps`` are the clip's frame offsets."""
+    """``probe_zm_r2``, ``probe_zs_r2`` and ``probe_zs_still_r2``: held-out R² of the end-effector
+    displacement over a clip from the posterior means of its z_m, of its z_s, and of the z_s of
+    its first frame held still (NaN with fewer than 8 demos long enough for a clip). ``steps``
+    are the clip's frame offsets."""
     windows = demo_clip_starts(demos, int(steps[-1]) + 1, n_clips, seed)
     if len(windows) < MIN_CLIPS:
-        return {"probe_zm_r2": float("nan"), "probe_zs_r2": float("nan"), "probe_clips": float(len(windows))}
-    z_m, z_s, shift = [], [], []
+        return {"probe_zm_r2": float("nan"), "probe_zs_r2": float("nan"), "probe_zs_still_r2": float("nan"),
+                "probe_clips": float(len(windows))}
+    z_m, z_s, z_s_still, shift = [], [], [], []
     for i in range(0, len(windows), ENCODE_BATCH):
         batch = windows[i : i + ENCODE_BATCH]
         frames = np.stack([demos.frames(int(e), t + steps) for e, t in batch])  # (B, f, H, W, 3)
-        enc = extractor.encode(to_tensor(frames).movedim(1, 2).to(device))
+        clips = to_tensor(frames).movedim(1, 2).to(device)
+        enc = extractor.encode(clips)
+        still = extractor.encode(clips, still_structure=True)
         z_m.append(extractor.z_m(enc).cpu().numpy())
         z_s.append(enc.z_s.flatten(1).cpu().numpy())
+        z_s_still.append(still.z_s.flatten(1).cpu().numpy())
         shift += [demos.state(int(e))[t + steps[-1]] - demos.state(int(e))[t] for e, t in batch]
     shift = np.asarray(shift, dtype=np.float64)
     return {"probe_zm_r2": probe_r2(np.concatenate(z_m), shift, seed=seed),
             "probe_zs_r2": probe_r2(np.concatenate(z_s), shift, seed=seed),
+            "probe_zs_still_r2": probe_r2(np.concatenate(z_s_still), shift, seed=seed),
             "probe_clips": float(len(windows))}

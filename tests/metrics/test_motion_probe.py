@@ -1,11 +1,15 @@
-"""The displacement probe: near 1 on a linear signal, near 0 on noise, and episodes kept apart."""
+"""The displacement probe: near 1 on a linear signal, near 0 on noise, episodes kept apart, and
+the still-frame reference blind to motion."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
-from cowvla.metrics.motion_probe import demo_clip_starts, probe_r2
+from cowvla.metrics.motion_probe import demo_clip_starts, motion_probes, probe_r2
+from cowvla.models.lme import LatentMotionExtractor
+from tests.presets import lme_config
 
 
 def test_probe_reads_a_linear_signal_and_not_noise():
@@ -30,3 +34,41 @@ def test_one_window_per_demo_long_enough_for_it():
     assert sorted(starts[:, 0].tolist()) == [1, 2, 3, 4]  # demo 0 is shorter than a clip
     lengths = _Demos.episode_lengths[starts[:, 0]]
     assert np.all(starts[:, 1] >= 0) and np.all(starts[:, 1] + 16 <= lengths)
+
+
+class _SameStartDemos:
+    """Twelve 6-frame demos that open on one frame and then differ: a square moves by a
+    demo-dependent step, and the state's first two entries follow it."""
+
+    def __init__(self, size: int = 32, n: int = 12, length: int = 6):
+        self.episode_lengths = np.full(n, length)
+        rng = np.random.default_rng(1)
+        self._frames, self._states = [], []
+        for _ in range(n):
+            step = rng.integers(-3, 4, size=2)
+            frames = np.full((length, size, size, 3), 40, dtype=np.uint8)
+            states = np.zeros((length, 4), dtype=np.float32)
+            for t in range(length):
+                y, x = 12 + step[0] * t // 2, 12 + step[1] * t // 2
+                frames[t, y : y + 6, x : x + 6] = 220
+                states[t, :2] = (x, y)
+            self._frames.append(frames)
+            self._states.append(states)
+
+    def frames(self, episode: int, steps: np.ndarray) -> np.ndarray:
+        return self._frames[episode][steps]
+
+    def state(self, episode: int) -> np.ndarray:
+        return self._states[episode]
+
+
+def test_still_first_frame_probe_cannot_see_the_motion():
+    # Every demo starts on the same frame, so z_s of the first frame held still is one vector for
+    # all of them and predicts none of the displacement, whatever the extractor learned.
+    torch.manual_seed(0)
+    extractor = LatentMotionExtractor(lme_config("smoke")).eval()
+    demos = _SameStartDemos(size=extractor.config.image_size)
+    metrics = motion_probes(extractor, demos, np.arange(extractor.config.num_frames), n_clips=12)
+    assert set(metrics) == {"probe_zm_r2", "probe_zs_r2", "probe_zs_still_r2", "probe_clips"}
+    assert metrics["probe_clips"] == 12
+    assert metrics["probe_zs_still_r2"] <= 0.0

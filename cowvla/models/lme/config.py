@@ -239,6 +239,12 @@ class VAELossConfig:
         adaptive_weight_eps: added to ‖∇L_g‖ in that ratio.
         kl_weight: λ_KL (paper 1e-6; VidTwin's release 1e-3); KL summed over latent elements,
             averaged over the batch.
+        motion_weight: α of a per-pixel weight ``1 + α·m`` on the reconstruction term, where m is
+            the pixel's distance from the clip's temporal mean, normalised to mean 1 over the
+            clip; the weighted error is divided by the mean weight. 0 (the paper's plain mean)
+            weights every pixel alike. Not in the paper: it stands in for the perceptual and
+            adversarial terms the cpu preset leaves out, which are what make VidTwin draw small
+            moving parts.
     """
 
     rec_loss: str = "l1"
@@ -252,6 +258,7 @@ class VAELossConfig:
     adaptive_weight_max: float = 1e4
     adaptive_weight_eps: float = 1e-4
     kl_weight: float = 1e-6
+    motion_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.rec_loss not in ("l1", "l2"):
@@ -261,8 +268,8 @@ class VAELossConfig:
                 f"perceptual_weight={self.perceptual_weight} needs local LPIPS weights: set lpips_vgg_path "
                 f"(torchvision vgg16 state_dict) and lpips_lin_path (LPIPS v0.1 vgg.pth), or perceptual_weight=0"
             )
-        if min(self.perceptual_weight, self.gan_weight, self.kl_weight) < 0:
+        if min(self.perceptual_weight, self.gan_weight, self.kl_weight, self.motion_weight) < 0:
             raise ValueError(
                 f"loss weights must be >= 0, got perceptual_weight={self.perceptual_weight}, "
-                f"gan_weight={self.gan_weight}, kl_weight={self.kl_weight}"
+                f"gan_weight={self.gan_weight}, kl_weight={self.kl_weight}, motion_weight={self.motion_weight}"
             )

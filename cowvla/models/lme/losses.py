@@ -47,6 +47,13 @@ def _frames(clip: torch.Tensor) -> torch.Tensor:
     return clip.transpose(1, 2).reshape(B * T, C, H, W)
 
 
+def motion_map(clip: torch.Tensor) -> torch.Tensor:
+    """(B, C, T, H, W) -> (B, 1, T, H, W): each pixel's distance from its clip's temporal mean,
+    averaged over channels and scaled to mean 1 per clip (a still clip gives zeros)."""
+    dev = (clip - clip.mean(dim=2, keepdim=True)).abs().mean(dim=1, keepdim=True)
+    return dev / dev.mean(dim=(2, 3, 4), keepdim=True).clamp_min(1e-8)
+
+
 class PatchDiscriminator(nn.Module):
     """PatchGAN (pix2pix; taming's ``NLayerDiscriminator``), applied to every frame of a clip.
 
@@ -122,7 +129,12 @@ class VAELoss(nn.Module):
         """
         c = self.config
         diff = out.recon - clip
-        rec = diff.abs().mean() if c.rec_loss == "l1" else diff.pow(2).mean()
+        err = diff.abs() if c.rec_loss == "l1" else diff.pow(2)
+        if c.motion_weight > 0:
+            weight = 1 + c.motion_weight * motion_map(clip)
+            rec = (weight * err).mean() / weight.mean()
+        else:
+            rec = err.mean()
         nll = rec
         p_loss = torch.zeros((), device=clip.device)
         if self.perceptual is not None:

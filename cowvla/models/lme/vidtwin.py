@@ -211,15 +211,18 @@ class LatentMotionExtractor(Pretrained, nn.Module):
             )
 
     def encode(self, clip: torch.Tensor, sample: bool = False, generator: torch.Generator | None = None,
-               still_structure: torch.Tensor | None = None) -> LMEEncoding:
+               still_structure: torch.Tensor | bool | None = None) -> LMEEncoding:
         """``clip`` (B, C, f, H, W) in [-1, 1] -> latents; posterior means unless ``sample``.
 
-        ``still_structure`` (B,) bool: these clips take z_s from their first frame held still.
+        ``still_structure`` (B,) bool: these clips take z_s from their first frame held still;
+        ``True``: all of them.
         """
         self._check_clip(clip)
         z = self.encoder(clip)  # (B, d_z, f, h, w)
         z_structure = z
-        if still_structure is not None and still_structure.any():
+        if still_structure is True:
+            z_structure = self.encoder(clip[:, :, :1].expand(-1, -1, clip.shape[2], -1, -1))
+        elif isinstance(still_structure, torch.Tensor) and still_structure.any():
             still = clip[still_structure, :, :1].expand(-1, -1, clip.shape[2], -1, -1)
             z_structure = z.index_put((still_structure,), self.encoder(still))
         post_s = self.structure.encode(z_structure)
@@ -282,7 +285,9 @@ class LatentMotionExtractor(Pretrained, nn.Module):
         """Reconstruct ``clip``; in training mode decodes a posterior sample if ``sample_posterior``,
         and takes z_s of a ``still_structure_prob`` share of the clips from their first frame."""
         still = None
-        if self.training and self.config.still_structure_prob > 0:
+        if self.training and self.config.still_structure_prob >= 1:
+            still = True
+        elif self.training and self.config.still_structure_prob > 0:
             still = torch.rand(len(clip), device=clip.device) < self.config.still_structure_prob
         enc = self.encode(clip, sample=self.training and self.config.sample_posterior, still_structure=still)
         return LMEOutput(recon=self.decode(enc.z_s, enc.z_m_h, enc.z_m_w), enc=enc, kl=enc.kl())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -21,19 +22,44 @@ def test_gaussian_kl_closed_form():
 
 
 def test_reconstruction_is_a_mean_over_all_elements(smoke_model, smoke_clips):
-    criterion = VAELoss(vae_loss_config("cpu", kl_weight=0.0))
+    criterion = VAELoss(vae_loss_config("cpu", kl_weight=0.0, motion_weight=0.0))
     out = smoke_model(smoke_clips)
     loss, metrics = criterion.generator_loss(smoke_clips, out, 0, smoke_model.last_layer())
     expected = (out.recon - smoke_clips).abs().mean()
     torch.testing.assert_close(loss, expected)
     assert metrics["rec_loss"] == pytest.approx(expected.item())
-    l2 = VAELoss(vae_loss_config("cpu", rec_loss="l2", kl_weight=0.0))
+    l2 = VAELoss(vae_loss_config("cpu", rec_loss="l2", kl_weight=0.0, motion_weight=0.0))
     torch.testing.assert_close(l2.generator_loss(smoke_clips, out, 0, smoke_model.last_layer())[0],
                                (out.recon - smoke_clips).pow(2).mean())
 
 
+def test_motion_weight_counts_the_pixels_that_change_over_the_clip():
+    # A still background with one pixel that flips between frames: with motion_weight the error
+    # at that pixel counts 1 + α·m times as much as a still pixel's, m scaled to mean 1 per clip.
+    clip = torch.zeros(1, 3, 4, 8, 8)
+    clip[:, :, 1::2, 2, 3] = 1.0
+    moving = torch.zeros_like(clip)
+    moving[:, :, :, 2, 3] = 0.5
+    still = torch.zeros_like(clip)
+    still[:, :, :, 5, 5] = 0.5
+    plain = VAELoss(vae_loss_config("cpu", kl_weight=0.0, motion_weight=0.0))
+    weighted = VAELoss(vae_loss_config("cpu", kl_weight=0.0, motion_weight=3.0))
+
+    def rec(criterion, error):
+        out = SimpleNamespace(recon=clip + error, kl=torch.zeros(1))
+        return criterion.generator_loss(clip, out, 0, None)[1]["rec_loss"]
+
+    assert rec(plain, moving) == pytest.approx(rec(plain, still))
+    # The moving pixel is 1 of 64 per frame and m is 0.5 there in every frame, so m = 64 at it;
+    # the mean weight is 1 + 3 = 4, the moving pixel's 1 + 3·64 = 193, a still pixel's 1.
+    assert rec(weighted, moving) == pytest.approx(rec(plain, moving) * 193 / 4)
+    assert rec(weighted, still) == pytest.approx(rec(plain, still) / 4)
+    with pytest.raises(ValueError, match="motion_weight=-1"):
+        vae_loss_config("cpu", motion_weight=-1.0)
+
+
 def test_kl_term_is_weighted_batch_mean(smoke_model, smoke_clips):
-    criterion = VAELoss(vae_loss_config("cpu", kl_weight=0.5))
+    criterion = VAELoss(vae_loss_config("cpu", kl_weight=0.5, motion_weight=0.0))
     out = smoke_model(smoke_clips)
     loss, metrics = criterion.generator_loss(smoke_clips, out, 0, smoke_model.last_layer())
     torch.testing.assert_close(loss, (out.recon - smoke_clips).abs().mean() + 0.5 * out.kl.mean())

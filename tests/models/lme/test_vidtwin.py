@@ -202,3 +202,6 @@ def test_still_structure_takes_z_s_from_the_first_frame_only():
     torch.testing.assert_close(mixed.z_s[0], still.z_s[0])
     torch.testing.assert_close(mixed.z_s[1], moving.z_s[1])
     torch.testing.assert_close(mixed.z_m_h, moving.z_m_h)  # the motion always reads the moving clip
+    every = model.encode(clips, still_structure=True)
+    torch.testing.assert_close(every.z_s, still.z_s)
+    torch.testing.assert_close(every.z_m_w, moving.z_m_w)
