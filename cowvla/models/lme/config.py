@@ -60,7 +60,9 @@ class LMEConfig:
         still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
             first frame held still (the motion still reads the moving clip), so the decoder must
             draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
-            case. 0 (VidTwin): z_s always sees the clip the motion comes from.
+            case. 0 (VidTwin): z_s always sees the clip the motion comes from. Outside training
+            z_s reads the clip itself whatever the setting (``encode(still_structure=...)`` asks
+            for the still frame's).
         sample_posterior: in training mode ``forward`` decodes a posterior sample (VidTok's
             ``DiagonalGaussianRegularizer(sample=True)``); otherwise it decodes the mean.
         logvar_min: lower clamp of the posterior log-variance (LDM's DiagonalGaussian).
