@@ -6,6 +6,9 @@ window_stride: 5      # steps between training-window starts
 demos_per_task: null  # co-fine-tune on the first k demos of each task (the data-efficiency sweep); null: all
 lambda1: 0.1
 lambda2: 0.01
+# Not in the paper: an MLP on the hidden state at each boa regresses the chunk's continuous
+# actions (L1, this weight) beside the FAST cross-entropy; actions are still decoded as tokens.
+chunk_regression_weight: 0.0
 use_query: true
 init_from_pretrain: true
 # Learning curve: closed-loop success on the first curve_episodes_per_task evaluation states

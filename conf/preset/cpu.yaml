@@ -6,6 +6,11 @@ defaults:
 preset: cpu
 eval:
   episodes_per_task: 40   # 800 episodes over tabletop_cpu's 20 tasks
+finetune:
+  # Not in the paper: each chunk's continuous actions are also regressed (L1) from the hidden
+  # state at its boa, beside the FAST cross-entropy; actions are still decoded as FAST tokens.
+  # Chosen on the validation seeds (docs/results.md): at 128,000 samples it doubled wo_la's success.
+  chunk_regression_weight: 1.0
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
   # Narrow full-resolution levels: they dominate CPU time.

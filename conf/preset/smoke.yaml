@@ -19,6 +19,7 @@ lam: {optim: {steps: 3, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every
 pretrain:
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 finetune:
+  chunk_regression_weight: 1.0   # as in cpu
   curve_every: 2
   curve_episodes_per_task: 1
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}

@@ -144,6 +144,7 @@ class FinetuneConf:
     demos_per_task: Optional[int] = MISSING  # co-fine-tune on the first k demos of each task; null: all
     lambda1: float = MISSING  # latent-motion loss weight
     lambda2: float = MISSING  # keyframe visual-token loss weight
+    chunk_regression_weight: float = MISSING  # auxiliary L1 of each chunk regressed at its boa; 0: off (paper)
     use_query: bool = MISSING
     init_from_pretrain: bool = MISSING
     curve_every: int = MISSING  # closed-loop learning-curve point every this many steps; 0: off

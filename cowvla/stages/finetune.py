@@ -27,7 +27,7 @@ from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
-from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds
+from cowvla.stages.fast import TOKENIZER_DIR, ChunkIds, chunks_at_every_step
 from cowvla.stages.latents import NO_TARGET, LatentCache, node
 from cowvla.stages.vla_common import (
     VLA_META, VLASetup, batch_maker, build_decoder, layout_for, load_decoder, observed_images, save_decoder,
@@ -122,14 +122,18 @@ def setup(ctx: StageContext) -> VLASetup:
                                         [chunk_ids[i] for i in rows], layout, use_query=ft.use_query))
     latents = LatentCache.load(ctx.input_path("latents")).latents if uses_latent(cfg) else None
     group_weights = {"action": 1.0, "visual_first": ft.lambda2, "visual_future": ft.lambda2}
+    chunks = None  # (M, N, l_a·A): the continuous chunk after each keyframe, for the chunk head
+    if ft.chunk_regression_weight > 0:
+        chunks = chunks_at_every_step(demos.dataset, ft.chunk_len)[keyframes].reshape(len(keyframes), ft.n_keyframes, -1)
     model = build_decoder(cfg, layout, _latent_dim(ctx, latents), ft.lambda1 if latents is not None else 0.0,
-                          group_weights)
+                          group_weights, chunk_dim=0 if chunks is None else chunks.shape[-1],
+                          chunk_weight=ft.chunk_regression_weight)
     if from_pretrain(cfg):
         missing, unexpected = model.load_weights(ctx.input_path("pretrain") / MODEL_DIR, strict=False)
-        if unexpected or any(not k.startswith("latent_head") for k in missing):
+        if unexpected or any(not k.startswith(("latent_head", "chunk_head")) for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
     observed = observed_images(cfg, demos, keyframes, views[1:])
-    return VLASetup(model, sequences, batch_maker(sequences, layout, latents, observed), ft.optim, "finetune")
+    return VLASetup(model, sequences, batch_maker(sequences, layout, latents, observed, chunks), ft.optim, "finetune")
 
 
 def build(ctx: StageContext, out: Path) -> dict:

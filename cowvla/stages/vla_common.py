@@ -44,10 +44,11 @@ def layout_for(cfg: DictConfig) -> VocabLayout:
 
 
 def build_decoder(cfg: DictConfig, layout: VocabLayout, latent_dim: int, latent_weight: float,
-                  group_weights: dict[str, float]) -> VLADecoder:
+                  group_weights: dict[str, float], chunk_dim: int = 0, chunk_weight: float = 0.0) -> VLADecoder:
     config = VLAConfig(**{**plain(cfg.model.vla), "latent_dim": max(1, latent_dim),
                           "latent_weight": latent_weight, "group_weights": group_weights,
-                          "image_tokens": VQConfig(**plain(cfg.model.vq)).tokens_per_image})
+                          "image_tokens": VQConfig(**plain(cfg.model.vq)).tokens_per_image,
+                          "chunk_dim": chunk_dim, "chunk_weight": chunk_weight})
     model = VLADecoder(config, layout)
     # How attention is computed, not what: perf.* never enters an artifact key.
     model.lm.set_attn_implementation(cfg.perf.attention)
@@ -136,9 +137,10 @@ def training_metrics(sequences: list[Sequence], model: VLADecoder, result, batch
 
 
 def batch_maker(sequences: list[Sequence], layout: VocabLayout, latents: np.ndarray | None,
-                observed: "ObservedImages | None" = None):
+                observed: "ObservedImages | None" = None, chunks: np.ndarray | None = None):
     """``make_batch(indices)`` for the training loop: collate the chosen sequences (+ targets,
-    + the pixels of their observed images when the decoder reads them)."""
+    + the pixels of their observed images when the decoder reads them, + each sequence's
+    continuous chunks ``chunks (M, N, l_a·A)`` for the chunk head)."""
 
     def make_batch(indices):
         chosen = [sequences[i] for i in indices]
@@ -147,6 +149,8 @@ def batch_maker(sequences: list[Sequence], layout: VocabLayout, latents: np.ndar
         batch["num_tokens"] = int(batch["attention_mask"].sum())
         if observed is not None:
             batch["images"] = observed(indices)
+        if chunks is not None:
+            batch["chunk_target"] = torch.from_numpy(chunks[np.asarray(indices)])
         return batch
 
     return make_batch

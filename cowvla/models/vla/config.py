@@ -130,6 +130,10 @@ class VLAConfig:
         visual_film: the instruction FiLMs the stem (the mean embedding of the prompt's text
             tokens scales and shifts its last feature map); needs ``visual_features != "none"``.
         image_size: input frame size, needed with ``visual_features="conv"``.
+        chunk_dim: values of one action chunk (l_a × A); with ``chunk_weight > 0`` an MLP on
+            the final hidden state at every ``boa`` regresses its chunk's continuous actions.
+            Set by the co-fine-tuning stage; 0 builds no chunk head.
+        chunk_weight: weight of that head's mean L1 error (0: off, as in the paper).
     """
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
@@ -148,6 +152,8 @@ class VLAConfig:
     visual_keypoints: int = 32
     visual_film: bool = False
     image_size: int = 0
+    chunk_dim: int = 0
+    chunk_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if isinstance(self.backbone, Mapping):  # built from a plain mapping (YAML)
@@ -159,6 +165,8 @@ class VLAConfig:
                 raise ValueError(f"group_weights[{name!r}] must be >= 0, got {weight}")
         if self.latent_weight < 0:
             raise ValueError(f"latent_weight must be >= 0, got {self.latent_weight}")
+        if self.chunk_weight < 0 or (self.chunk_weight > 0 and self.chunk_dim < 1):
+            raise ValueError(f"chunk_weight={self.chunk_weight} needs chunk_dim >= 1 (got {self.chunk_dim}) and must be >= 0")
         if self.latent_head_depth < 1:
             raise ValueError(f"latent_head_depth must be >= 1, got {self.latent_head_depth}")
         if self.visual_features not in VISUAL_FEATURES:

@@ -8,14 +8,17 @@ Wan latent for the ablations). Causal attention alone keeps Q from seeing what f
 
 Objective (eqs. in §3.3 and §3.4), one weighted sum for every stage:
 
-    L = latent_weight · ‖ẑ − z‖² + Σ_g group_weights[g] · CE_g
+    L = latent_weight · ‖ẑ − z‖² + Σ_g group_weights[g] · CE_g [+ chunk_weight · L1_chunk]
 
 where CE_g is the mean next-token cross-entropy over the labelled positions of loss group g
 (``visual_first``, ``visual_future``, ``action``, ``latent_action``) in the batch, and ‖ẑ − z‖²
 is the mean squared error over the D latent dimensions, averaged over rows with a target. The
 paper writes a squared L2 norm; with D_m = 1792 its sum would outweigh the CE terms by three
 orders of magnitude, and with standardised targets the per-dimension mean starts near 1 like
-the CE terms do, so λ1 keeps the paper's meaning of a relative weight. Terms of weight 0 are
+the CE terms do, so λ1 keeps the paper's meaning of a relative weight. L1_chunk (not in the
+paper, off unless ``chunk_weight > 0``) is the mean absolute error of an MLP on the final hidden
+state at each ``boa`` regressing that chunk's continuous actions: a dense target beside the FAST
+cross-entropy that shapes the trunk; actions are still decoded as FAST tokens. Terms of weight 0 are
 not computed: the LM head is applied only at positions of groups with a positive weight.
 """
 
@@ -132,7 +135,8 @@ class VLADecoder(Pretrained, nn.Module):
     ``loss_groups (B, L) long`` (index into ``LOSS_GROUPS``), and, when ``latent_weight > 0``
     and a row holds Q, ``latent_target (B, D) float`` with ``latent_mask (B,) bool``; with
     ``visual_features="conv"``, ``images (B, K, 3, H, W)`` and ``image_mask (B, K)``, the
-    pixels of each row's first K (observed) images (see `embed`).
+    pixels of each row's first K (observed) images (see `embed`); with ``chunk_weight > 0``,
+    ``chunk_target (B, N, chunk_dim) float``, the continuous actions of each row's N chunks.
     """
 
     config_class = VLAConfig
@@ -154,6 +158,9 @@ class VLADecoder(Pretrained, nn.Module):
         nn.init.normal_(self.motion_query, std=config.query_init_std)
         head = LatentHead(hidden, config.latent_head_hidden, config.latent_dim, config.latent_head_depth)
         self.latent_head = head.to(dtype)
+        self.chunk_head = None
+        if config.chunk_dim > 0:
+            self.chunk_head = LatentHead(hidden, config.latent_head_hidden, config.chunk_dim, 2).to(dtype)
         action_mask = torch.from_numpy(layout.allowed_mask(("action",), ("eoa",)))
         self.register_buffer("action_mask", action_mask, persistent=False)
         self.cell_embedding = None
@@ -271,6 +278,10 @@ class VLADecoder(Pretrained, nn.Module):
             if latent_loss is not None:
                 metrics["loss/latent"] = latent_loss.item()
                 loss = loss + self.config.latent_weight * latent_loss
+        if self.chunk_head is not None and self.config.chunk_weight > 0 and "chunk_target" in batch:
+            chunk_loss = self._chunk_loss(hidden, input_ids, batch["chunk_target"])
+            metrics["loss/chunk_l1"] = chunk_loss.item()
+            loss = loss + self.config.chunk_weight * chunk_loss
         metrics["loss/total"] = loss.item()
         logits = self.lm_head(hidden) if return_logits else None
         return VLAOutput(loss=loss, metrics=metrics, z_hat=z_hat, logits=logits)
@@ -302,6 +313,18 @@ class VLADecoder(Pretrained, nn.Module):
                 if first.any():
                     metrics["acc/action_first"] = correct[first].mean().item()
         return loss
+
+    def chunks_at_boa(self, hidden: torch.Tensor, input_ids: torch.Tensor) -> torch.Tensor:
+        """``(n, chunk_dim)``: the chunk head's regression at every ``boa`` of the batch, in row-major order."""
+        return self.chunk_head(hidden[input_ids == self.layout.boa_id])
+
+    def _chunk_loss(self, hidden, input_ids, target) -> torch.Tensor:
+        """Mean L1 between each chunk and its regression at its ``boa``; ``target (B, N, chunk_dim)``
+        holds row b's chunks in sequence order (every row has N of them)."""
+        pred = self.chunks_at_boa(hidden, input_ids)  # (B·N, chunk_dim)
+        if pred.shape[0] != target.shape[0] * target.shape[1]:
+            raise ValueError(f"{pred.shape[0]} boa tokens in the batch for {tuple(target.shape[:2])} chunk targets")
+        return (pred.float() - target.flatten(0, 1).float()).abs().mean()
 
     def _latent_loss(self, hidden, input_ids, batch):
         """ẑ at Q for every row (zeros where there is no Q) and the masked MSE, §3.3 / §3.4."""

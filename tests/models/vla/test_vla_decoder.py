@@ -242,3 +242,22 @@ def test_cell_embedding_marks_where_a_code_sits(layout):
     torch.testing.assert_close(first, second)
     text = torch.tensor([[layout.bos_id]])
     torch.testing.assert_close(model.embed(text)[0, 0], model.lm.get_input_embeddings().weight[layout.bos_id])
+
+
+def test_chunk_head_regresses_each_chunk_at_its_boa(model, layout):
+    batch = _finetune_batch(layout, B=4)
+    targets = torch.from_numpy(np.random.default_rng(1).uniform(-1, 1, (4, 2, 6)).astype(np.float32))
+    config = dataclasses.replace(model.config, chunk_dim=6, chunk_weight=0.5)
+    torch.manual_seed(0)
+    chunked = VLADecoder(config, layout)
+    chunked.load_state_dict(model.state_dict(), strict=False)
+    out = chunked({**batch, "chunk_target": targets})
+    hidden, _ = chunked.hidden_states(batch["input_ids"], batch["attention_mask"])
+    pred = chunked.chunks_at_boa(hidden, batch["input_ids"]).reshape(4, 2, 6)
+    l1 = (pred - targets).abs().mean()
+    assert out.metrics["loss/chunk_l1"] == pytest.approx(l1.item(), rel=1e-5)
+    assert out.loss.item() == pytest.approx(model.eval()(batch).loss.item() + 0.5 * l1.item(), rel=1e-4)
+    with pytest.raises(ValueError, match="boa tokens"):
+        chunked({**batch, "chunk_target": targets[:, :1]})
+    with pytest.raises(ValueError, match="chunk_dim"):
+        dataclasses.replace(model.config, chunk_dim=0, chunk_weight=1.0)
