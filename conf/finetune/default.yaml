@@ -9,6 +9,9 @@ lambda2: 0.01
 # Not in the paper: an MLP on the hidden state at each boa regresses the chunk's continuous
 # actions (L1, this weight) beside the FAST cross-entropy; actions are still decoded as tokens.
 chunk_regression_weight: 0.0
+# Not in the paper: the observed images the visual stem reads are translated by up to this many
+# pixels (one random offset per training window; the VQ ids are unchanged). 0: off.
+image_shift: 0
 use_query: true
 init_from_pretrain: true
 # Learning curve: closed-loop success on the first curve_episodes_per_task evaluation states

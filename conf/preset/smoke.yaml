@@ -20,6 +20,7 @@ pretrain:
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}
 finetune:
   chunk_regression_weight: 1.0   # as in cpu
+  image_shift: 2
   curve_every: 2
   curve_episodes_per_task: 1
   optim: {steps: 4, batch_size: 4, warmup_steps: 1, ckpt_every: 2, log_every: 1}

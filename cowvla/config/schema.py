@@ -145,6 +145,7 @@ class FinetuneConf:
     lambda1: float = MISSING  # latent-motion loss weight
     lambda2: float = MISSING  # keyframe visual-token loss weight
     chunk_regression_weight: float = MISSING  # auxiliary L1 of each chunk regressed at its boa; 0: off (paper)
+    image_shift: int = MISSING  # random translation (pixels) of the stem's observed images in training; 0: off
     use_query: bool = MISSING
     init_from_pretrain: bool = MISSING
     curve_every: int = MISSING  # closed-loop learning-curve point every this many steps; 0: off

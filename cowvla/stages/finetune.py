@@ -132,7 +132,7 @@ def setup(ctx: StageContext) -> VLASetup:
         missing, unexpected = model.load_weights(ctx.input_path("pretrain") / MODEL_DIR, strict=False)
         if unexpected or any(not k.startswith(("latent_head", "chunk_head")) for k in missing):
             raise RuntimeError(f"pretrain checkpoint does not fit the decoder: missing {missing}, unexpected {unexpected}")
-    observed = observed_images(cfg, demos, keyframes, views[1:])
+    observed = observed_images(cfg, demos, keyframes, views[1:], shift=ft.image_shift)
     return VLASetup(model, sequences, batch_maker(sequences, layout, latents, observed, chunks), ft.optim, "finetune")
 
 

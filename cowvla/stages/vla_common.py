@@ -162,22 +162,37 @@ class ObservedImages:
     Parameters:
         frames: ``(N, H, W, 3)`` uint8, a split's frames, or ``(N, V, H, W, 3)`` with V camera views.
         rows: ``(M, K)`` frame rows of sequence m's first K keyframes (the ones the decoder sees).
+        shift: with ``s > 0``, the images of each sequence are translated together by a random
+            offset of up to ``s`` pixels on each axis (edge pixels repeated), as `pixel_bc`'s
+            are; the VQ ids stay those of the unshifted frame. The offsets are a function of
+            ``seed`` and the batch's indices, so a resumed run draws the same ones.
     """
 
-    def __init__(self, frames: np.ndarray, rows: np.ndarray):
+    def __init__(self, frames: np.ndarray, rows: np.ndarray, shift: int = 0, seed: int = 0):
         self.frames, self.rows = frames, np.asarray(rows, dtype=np.int64)
+        self.shift, self.seed = shift, seed
 
     def __call__(self, indices) -> torch.Tensor:
-        images = self.frames[self.rows[np.asarray(indices)]]  # (B, K, [V,] H, W, 3)
+        indices = np.asarray(indices)
+        images = self.frames[self.rows[indices]]  # (B, K, [V,] H, W, 3)
         if images.ndim == 6:  # one image per view, keyframe after keyframe, as the sequence lists them
             images = images.reshape(images.shape[0], -1, *images.shape[3:])
-        return to_tensor(images)  # (B, K·V, 3, H, W)
+        images = to_tensor(images)  # (B, K·V, 3, H, W)
+        return self._translate(images, indices) if self.shift else images
+
+    def _translate(self, images: torch.Tensor, indices: np.ndarray) -> torch.Tensor:
+        s, (B, K, C, H, W) = self.shift, images.shape
+        padded = torch.nn.functional.pad(images.flatten(0, 1), (s, s, s, s), mode="replicate")
+        padded = padded.view(B, K, C, H + 2 * s, W + 2 * s)
+        offsets = np.random.default_rng([self.seed, *indices.tolist()]).integers(0, 2 * s + 1, size=(B, 2))
+        return torch.stack([padded[b, :, :, dy:dy + H, dx:dx + W] for b, (dx, dy) in enumerate(offsets.tolist())])
 
 
-def observed_images(cfg: DictConfig, split: SplitFrames, rows: np.ndarray, views: tuple[str, ...] = ()) -> ObservedImages | None:
+def observed_images(cfg: DictConfig, split: SplitFrames, rows: np.ndarray, views: tuple[str, ...] = (),
+                    shift: int = 0) -> ObservedImages | None:
     """The observed images of a stage's sequences when the decoder reads pixels, else None;
-    ``views``: further camera views of every keyframe."""
+    ``views``: further camera views of every keyframe; ``shift``: see `ObservedImages`."""
     if cfg.model.vla.get("visual_features", "none") == "none":
         return None
     frames = np.stack([split.frames, *(split.view(v) for v in views)], axis=1) if views else split.frames
-    return ObservedImages(frames, rows)
+    return ObservedImages(frames, rows, shift=shift, seed=cfg.seed)

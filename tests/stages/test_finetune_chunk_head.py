@@ -1,15 +1,19 @@
-"""Co-fine-tuning with the auxiliary chunk head (`finetune.chunk_regression_weight`)."""
+"""Co-fine-tuning with the auxiliary chunk head (`finetune.chunk_regression_weight`) and shifted
+observed images (`finetune.image_shift`)."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
+import torch
 
 from cowvla.config.compose import compose
 from cowvla.errors import UserError
 from cowvla.stages.finetune import load_policy
 from cowvla.stages.pipeline import run_pipeline
+from cowvla.stages.vla_common import ObservedImages
 
 
 @pytest.mark.parametrize("weight", [0.0, 2.0])
@@ -34,3 +38,24 @@ def test_the_chunk_head_trains_beside_fast_and_the_policy_still_decodes_tokens(s
 def test_a_negative_chunk_weight_is_refused_by_name(smoke_overrides):
     with pytest.raises(UserError, match="finetune.chunk_regression_weight"):
         compose([*smoke_overrides, "finetune.chunk_regression_weight=-1"])
+
+
+def test_image_shift_translates_each_windows_images_together_and_repeats_for_the_same_batch():
+    frames = np.random.default_rng(0).integers(0, 256, (6, 16, 16, 3), dtype=np.uint8)
+    rows = np.array([[0, 1], [2, 3], [4, 5]])
+    plain = ObservedImages(frames, rows)([0, 1, 2])
+    shifted = ObservedImages(frames, rows, shift=2, seed=7)
+    out = shifted([0, 1, 2])
+    assert out.shape == plain.shape
+    torch.testing.assert_close(out, shifted([0, 1, 2]))  # a resumed run draws the same offsets
+    padded = torch.nn.functional.pad(plain.flatten(0, 1), (2, 2, 2, 2), mode="replicate").view(3, 2, 3, 20, 20)
+    for b in range(3):  # both keyframes of a window moved by one offset within +-2 px
+        matches = [(dy, dx) for dy in range(5) for dx in range(5)
+                   if torch.equal(out[b], padded[b, :, :, dy:dy + 16, dx:dx + 16])]
+        assert matches
+    assert not torch.equal(out, plain)
+
+
+def test_an_image_shift_of_half_the_frame_is_refused_by_name(smoke_overrides):
+    with pytest.raises(UserError, match="finetune.image_shift"):
+        compose([*smoke_overrides, "finetune.image_shift=16"])
