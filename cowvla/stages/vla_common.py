@@ -164,8 +164,9 @@ class ObservedImages:
         rows: ``(M, K)`` frame rows of sequence m's first K keyframes (the ones the decoder sees).
         shift: with ``s > 0``, the images of each sequence are translated together by a random
             offset of up to ``s`` pixels on each axis (edge pixels repeated), as `pixel_bc`'s
-            are; the VQ ids stay those of the unshifted frame. The offsets are a function of
-            ``seed`` and the batch's indices, so a resumed run draws the same ones.
+            are; the VQ ids stay those of the unshifted frame. A sequence's offset is a function
+            of ``seed`` and its index alone (the same whenever it is drawn), so a resumed run
+            and the ranks of a distributed one see what one uninterrupted process sees.
     """
 
     def __init__(self, frames: np.ndarray, rows: np.ndarray, shift: int = 0, seed: int = 0):
@@ -184,8 +185,8 @@ class ObservedImages:
         s, (B, K, C, H, W) = self.shift, images.shape
         padded = torch.nn.functional.pad(images.flatten(0, 1), (s, s, s, s), mode="replicate")
         padded = padded.view(B, K, C, H + 2 * s, W + 2 * s)
-        offsets = np.random.default_rng([self.seed, *indices.tolist()]).integers(0, 2 * s + 1, size=(B, 2))
-        return torch.stack([padded[b, :, :, dy:dy + H, dx:dx + W] for b, (dx, dy) in enumerate(offsets.tolist())])
+        offsets = [np.random.default_rng([self.seed, i]).integers(0, 2 * s + 1, size=2).tolist() for i in indices.tolist()]
+        return torch.stack([padded[b, :, :, dy:dy + H, dx:dx + W] for b, (dx, dy) in enumerate(offsets)])
 
 
 def observed_images(cfg: DictConfig, split: SplitFrames, rows: np.ndarray, views: tuple[str, ...] = (),

@@ -48,6 +48,7 @@ def test_image_shift_translates_each_windows_images_together_and_repeats_for_the
     out = shifted([0, 1, 2])
     assert out.shape == plain.shape
     torch.testing.assert_close(out, shifted([0, 1, 2]))  # a resumed run draws the same offsets
+    torch.testing.assert_close(out[1:], shifted([1, 2]))  # and so does a rank holding part of the batch
     padded = torch.nn.functional.pad(plain.flatten(0, 1), (2, 2, 2, 2), mode="replicate").view(3, 2, 3, 20, 20)
     for b in range(3):  # both keyframes of a window moved by one offset within +-2 px
         matches = [(dy, dx) for dy in range(5) for dx in range(5)
