@@ -17,7 +17,7 @@ from cowvla.stages.vla_common import ObservedImages
 
 
 @pytest.mark.parametrize("weight", [0.0, 2.0])
-def test_the_chunk_head_trains_beside_fast_and_the_policy_still_decodes_tokens(smoke_overrides, weight):
+def test_the_chunk_head_is_built_and_weighted_only_when_asked_for(smoke_overrides, weight):
     cfg = compose([*smoke_overrides, "+ablation=motion_cot", f"finetune.chunk_regression_weight={weight}",
                    "finetune.curve_every=0"])
     finetune = run_pipeline(cfg, target="finetune", log=lambda line: None)["finetune"].artifact
@@ -29,9 +29,11 @@ def test_the_chunk_head_trains_beside_fast_and_the_policy_still_decodes_tokens(s
     # The pretrained decoder has no chunk head; fine-tuning adds one of l_a x A outputs.
     assert policy.decoder.chunk_head is not None
     assert policy.decoder.config.chunk_dim == cfg.finetune.chunk_len * policy.fast.action_dim
-    total = metrics["final/loss/total"]
-    parts = metrics["final/loss/action_ce"] + weight * metrics["final/loss/chunk_l1"]
-    assert total >= parts - 1e-4  # the λ-weighted latent and visual terms come on top
+    ft = cfg.finetune
+    parts = (metrics["final/loss/action_ce"] + weight * metrics["final/loss/chunk_l1"]
+             + ft.lambda1 * metrics["final/loss/latent"]
+             + ft.lambda2 * sum(metrics.get(f"final/loss/visual_{k}_ce", 0.0) for k in ("first", "future")))
+    assert metrics["final/loss/total"] == pytest.approx(parts, rel=1e-4)
     assert 0 < metrics["final/loss/chunk_l1"] < 2.0  # a mean |error| of actions in [-1, 1]
 
 
