@@ -12,7 +12,8 @@ finetune:
   # Chosen on the validation seeds (docs/results.md): at 128,000 samples it doubled wo_la's success.
   chunk_regression_weight: 1.0
   # Not in the paper: ±2-pixel random shifts of the frames the visual stem reads, as pixel_bc
-  # trains with; chosen on the validation seeds (docs/results.md).
+  # trains with; chosen on the validation seeds with a shift drawn afresh at every draw, where
+  # this draws one per window (docs/results.md).
   image_shift: 2
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
