@@ -107,6 +107,9 @@ def validate(cfg: DictConfig) -> None:
            f"finetune.chunk_regression_weight={ft.chunk_regression_weight}: must be >= 0")
     _check(0 <= ft.image_shift < bench.image_size // 2,
            f"finetune.image_shift={ft.image_shift}: expected 0 <= shift < image_size / 2 = {bench.image_size // 2}")
+    _check(ft.image_shift == 0 or cfg.model.vla.visual_features != "none",
+           f"finetune.image_shift={ft.image_shift} shifts the frames the visual stem reads, but "
+           "model.vla.visual_features=none has no stem: set a stem or image_shift=0")
     _check(ft.n_keyframes >= 1, f"finetune.n_keyframes={ft.n_keyframes}: N must be >= 1")
     _check(ft.chunk_len >= 1, f"finetune.chunk_len={ft.chunk_len}: l_a must be >= 1")
     _check(ft.demos_per_task is None or 1 <= ft.demos_per_task <= bench.demos_per_task,

@@ -62,3 +62,8 @@ def test_image_shift_translates_each_windows_images_together_and_repeats_for_the
 def test_an_image_shift_of_half_the_frame_is_refused_by_name(smoke_overrides):
     with pytest.raises(UserError, match="finetune.image_shift"):
         compose([*smoke_overrides, "finetune.image_shift=16"])
+
+
+def test_an_image_shift_without_a_visual_stem_is_refused_by_name(smoke_overrides):
+    with pytest.raises(UserError, match="finetune.image_shift=2 .*visual_features=none"):
+        compose([*smoke_overrides, "finetune.image_shift=2", "model.vla.visual_features=none"])
