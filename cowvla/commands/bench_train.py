@@ -116,7 +116,7 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
     total = opts["warmup"] + opts["steps"]
     optim = OmegaConf.merge(prepared.optim, {"steps": total})
     order = BatchOrder(len(prepared.sequences), optim.batch_size, cfg.seed)
-    batches = [_to(prepared.make_batch(order.indices(s)), device) for s in range(total)]
+    batches = [_to(prepared.make_batch(order.draw(s)), device) for s in range(total)]
     memory = throughput.PeakMemory(device)
 
     bare_model = copy.deepcopy(VLATraining(prepared.model))

@@ -74,7 +74,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     model = MODELS[kind].model(MODELS[kind].config(**plain(cfg.model[kind])))
     video = load_split(ctx.input_path("data") / "video")
     rows = clip_rows(video, cfg)
-    result = train(model, lambda idx: _batch(video, rows[idx]), len(rows), cfg.lam.optim, out, ctx.tracker,
+    result = train(model, lambda draw: _batch(video, rows[draw.indices]), len(rows), cfg.lam.optim, out, ctx.tracker,
                    seed=cfg.seed, device=ctx.device, desc=f"lam {kind}")
     model.eval()
     ids = []

@@ -104,8 +104,8 @@ def _train_on(training: VAETraining, split: SplitFrames, starts: np.ndarray, f: 
               work: Path, ctx: StageContext, desc: str, disc_lr: float):
     steps = np.arange(f) * stride
 
-    def make_batch(idx):
-        rows = split.rows(starts[idx], steps)  # (B, f) flat frame indices
+    def make_batch(draw):
+        rows = split.rows(starts[draw.indices], steps)  # (B, f) flat frame indices
         return {CLIP: to_tensor(split.frames[rows]).movedim(1, 2)}  # (B, f, 3, H, W) -> (B, 3, f, H, W)
 
     adversary = (Adversary(training.loss.discriminator, training.discriminator_losses, disc_lr)

@@ -71,8 +71,8 @@ def _demo_table(ctx: StageContext):
 
 def _fit(ctx: StageContext, out: Path, model: torch.nn.Module, inputs, text_ids, targets, optim, augment: bool,
          desc: str) -> dict:
-    def make_batch(indices):
-        idx = torch.as_tensor(np.asarray(indices), dtype=torch.long)
+    def make_batch(draw):
+        idx = torch.as_tensor(draw.indices, dtype=torch.long)
         x = inputs(idx)
         return {"inputs": x, "text_ids": text_ids[idx], "target": targets[idx]}
 

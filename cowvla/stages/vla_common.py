@@ -28,6 +28,7 @@ from cowvla.stages.lam import NONE
 from cowvla.tokenizers.text import TextIds, TextTokenizer
 from cowvla.tokenizers.vocab import VocabLayout
 from cowvla.training import sharding
+from cowvla.training.batches import Draw
 from cowvla.training.loop import TrainResult, train
 
 VLA_META = "vla.json"
@@ -85,14 +86,14 @@ class VLASetup:
     Parameters:
         model: the decoder (its weights loaded from ``pretrain`` where the stage starts there).
         sequences: every training sequence of the stage.
-        make_batch: ``indices -> batch`` for the training loop (see `batch_maker`).
+        make_batch: ``draw -> batch`` for the training loop (see `batch_maker`).
         optim: the stage's optimisation config (``pretrain.optim`` / ``finetune.optim``).
         desc: the stage name shown on the progress bar.
     """
 
     model: VLADecoder
     sequences: list[Sequence]
-    make_batch: Callable[[Any], dict]
+    make_batch: Callable[[Draw], dict]
     optim: Any
     desc: str
 
@@ -138,19 +139,19 @@ def training_metrics(sequences: list[Sequence], model: VLADecoder, result, batch
 
 def batch_maker(sequences: list[Sequence], layout: VocabLayout, latents: np.ndarray | None,
                 observed: "ObservedImages | None" = None, chunks: np.ndarray | None = None):
-    """``make_batch(indices)`` for the training loop: collate the chosen sequences (+ targets,
+    """``make_batch(draw)`` for the training loop: collate the drawn sequences (+ targets,
     + the pixels of their observed images when the decoder reads them, + each sequence's
     continuous chunks ``chunks (M, N, l_a·A)`` for the chunk head)."""
 
-    def make_batch(indices):
-        chosen = [sequences[i] for i in indices]
-        targets = [latents[i] for i in indices] if latents is not None else None
+    def make_batch(draw: Draw):
+        chosen = [sequences[i] for i in draw.indices]
+        targets = [latents[i] for i in draw.indices] if latents is not None else None
         batch = collate(chosen, layout, targets)
         batch["num_tokens"] = int(batch["attention_mask"].sum())
         if observed is not None:
-            batch["images"] = observed(indices)
+            batch["images"] = observed(draw.indices, draw.passes)
         if chunks is not None:
-            batch["chunk_target"] = torch.from_numpy(chunks[np.asarray(indices)])
+            batch["chunk_target"] = torch.from_numpy(chunks[draw.indices])
         return batch
 
     return make_batch
@@ -164,28 +165,31 @@ class ObservedImages:
         rows: ``(M, K)`` frame rows of sequence m's first K keyframes (the ones the decoder sees).
         shift: with ``s > 0``, the images of each sequence are translated together by a random
             offset of up to ``s`` pixels on each axis (edge pixels repeated), as `pixel_bc`'s
-            are; the VQ ids stay those of the unshifted frame. A sequence's offset is a function
-            of ``seed`` and its index alone (the same whenever it is drawn), so a resumed run
-            and the ranks of a distributed one see what one uninterrupted process sees.
+            are; the VQ ids stay those of the unshifted frame. The offset is a function of
+            ``seed``, the sequence's index and the pass over the dataset it is drawn in: fresh
+            on every pass, and what one uninterrupted process draws in a resumed run and on
+            the ranks of a distributed one.
     """
 
     def __init__(self, frames: np.ndarray, rows: np.ndarray, shift: int = 0, seed: int = 0):
         self.frames, self.rows = frames, np.asarray(rows, dtype=np.int64)
         self.shift, self.seed = shift, seed
 
-    def __call__(self, indices) -> torch.Tensor:
+    def __call__(self, indices, passes) -> torch.Tensor:
+        """The images of sequences ``indices``, drawn in ``passes`` (each one's pass over the dataset)."""
         indices = np.asarray(indices)
         images = self.frames[self.rows[indices]]  # (B, K, [V,] H, W, 3)
         if images.ndim == 6:  # one image per view, keyframe after keyframe, as the sequence lists them
             images = images.reshape(images.shape[0], -1, *images.shape[3:])
         images = to_tensor(images)  # (B, K·V, 3, H, W)
-        return self._translate(images, indices) if self.shift else images
+        return self._translate(images, indices, np.asarray(passes)) if self.shift else images
 
-    def _translate(self, images: torch.Tensor, indices: np.ndarray) -> torch.Tensor:
+    def _translate(self, images: torch.Tensor, indices: np.ndarray, passes: np.ndarray) -> torch.Tensor:
         s, (B, K, C, H, W) = self.shift, images.shape
         padded = torch.nn.functional.pad(images.flatten(0, 1), (s, s, s, s), mode="replicate")
         padded = padded.view(B, K, C, H + 2 * s, W + 2 * s)
-        offsets = [np.random.default_rng([self.seed, i]).integers(0, 2 * s + 1, size=2).tolist() for i in indices.tolist()]
+        offsets = [np.random.default_rng([self.seed, i, p]).integers(0, 2 * s + 1, size=2).tolist()
+                   for i, p in zip(indices.tolist(), passes.tolist())]
         return torch.stack([padded[b, :, :, dy:dy + H, dx:dx + W] for b, (dx, dy) in enumerate(offsets)])
 
 

@@ -69,7 +69,7 @@ def build(ctx: StageContext, out: Path) -> dict:
 
     model = VisualTokenizer(model_config(cfg))
     result = train(
-        model, lambda idx: {IMAGES: to_tensor(train_frames[idx])}, len(train_frames), train_cfg.optim,
+        model, lambda draw: {IMAGES: to_tensor(train_frames[draw.indices])}, len(train_frames), train_cfg.optim,
         out, ctx.tracker, seed=cfg.seed, device=ctx.device, desc="vq",
     )
     model.eval()

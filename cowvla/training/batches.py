@@ -6,7 +6,22 @@ batches an uninterrupted one would. Under DDP each rank takes its slice of the g
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One step's items: ``indices`` into the dataset and, for each, ``passes``: how many full
+    passes over the dataset came before it (its epoch). Augmentation keyed by (seed, index,
+    pass) is fresh on every pass and still the same in a resumed or a distributed run."""
+
+    indices: np.ndarray
+    passes: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.indices)
 
 
 class BatchOrder:
@@ -25,11 +40,13 @@ class BatchOrder:
             self._perm = np.random.default_rng([self.seed, epoch]).permutation(self.size)
         return self._perm
 
-    def indices(self, step: int) -> np.ndarray:
+    def draw(self, step: int) -> Draw:
         """The global batch of ``step`` (wrapping across epochs), this rank's share of it."""
         start = step * self.batch_size
-        out = np.empty(self.batch_size, dtype=np.int64)
+        indices = np.empty(self.batch_size, dtype=np.int64)
+        passes = np.empty(self.batch_size, dtype=np.int64)
         for i in range(self.batch_size):
-            epoch, pos = divmod(start + i, self.size)
-            out[i] = self._permutation(epoch)[pos]
-        return out[self.rank :: self.world_size]
+            passes[i], pos = divmod(start + i, self.size)
+            indices[i] = self._permutation(passes[i])[pos]
+        share = slice(self.rank, None, self.world_size)
+        return Draw(indices[share], passes[share])

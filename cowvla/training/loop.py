@@ -1,7 +1,8 @@
 """The training loop every trained stage shares.
 
 A stage hands over a model whose ``training_losses(batch, step)`` returns ``(loss, metrics)``,
-a ``make_batch(indices)`` function, and its optimisation config. The loop owns AdamW with
+a ``make_batch(draw)`` function (``draw``: a `cowvla.training.batches.Draw`, the step's dataset
+indices and the pass over the dataset each belongs to), and its optimisation config. The loop owns AdamW with
 linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU),
 DistributedDataParallel when the stage is trained by every rank of a torchrun job (``world``;
 see `cowvla.training.distributed`) or FSDP2 with ``shard="fsdp2"`` (`cowvla.training.sharding`),
@@ -32,7 +33,7 @@ from tqdm import tqdm
 
 from cowvla.errors import NonFiniteLossError
 from cowvla.training import sharding
-from cowvla.training.batches import BatchOrder
+from cowvla.training.batches import BatchOrder, Draw
 from cowvla.training.checkpoint import CHECKPOINT_NAME, load_checkpoint, training_state, write_checkpoint
 from cowvla.training.distributed import SINGLE, World, mean
 from cowvla.training.seed import seed_everything
@@ -91,7 +92,7 @@ def _to_device(batch: Batch, device: torch.device) -> Batch:
 
 def train(
     model: torch.nn.Module,
-    make_batch: Callable[[Any], Batch],
+    make_batch: Callable[[Draw], Batch],
     dataset_size: int,
     optim: Any,
     work_dir: Path,
@@ -145,7 +146,7 @@ def train(
     autocast = torch.autocast("cuda", dtype=torch.bfloat16) if device.type == "cuda" else torch.autocast("cpu", enabled=False)
     bar = tqdm(range(start, optim.steps), desc=desc, initial=start, total=optim.steps,
                disable=not world.main, dynamic_ncols=True, leave=False)
-    batches = _batches(lambda step: _to_device(make_batch(order.indices(step)), device), start, optim.steps, prefetch)
+    batches = _batches(lambda step: _to_device(make_batch(order.draw(step)), device), start, optim.steps, prefetch)
     samples = tokens = 0
     began = time.perf_counter()
     step_seconds: list[float] = []

@@ -44,8 +44,8 @@ _X = torch.randn(64, 4, generator=torch.Generator().manual_seed(0))
 _Y = _X @ torch.tensor([1.0, -2.0, 0.5, 0.0])
 
 
-def _make_batch(indices):
-    idx = torch.as_tensor(indices)
+def _make_batch(draw):
+    idx = torch.as_tensor(draw.indices)
     return {"x": _X[idx], "y": _Y[idx]}
 
 
@@ -56,11 +56,15 @@ def _optim(steps=20, ckpt_every=5):
 
 def test_batch_order_is_a_function_of_seed_and_step():
     a, b = BatchOrder(10, 4, seed=3), BatchOrder(10, 4, seed=3)
-    assert np.array_equal(a.indices(7), b.indices(7))
-    first_epoch = np.concatenate([a.indices(s) for s in range(5)])[:10]
-    assert sorted(first_epoch.tolist()) == list(range(10))  # each item once per epoch
-    ranks = [BatchOrder(10, 4, seed=3, rank=r, world_size=2).indices(2) for r in range(2)]
-    assert sorted(np.concatenate(ranks).tolist()) == sorted(a.indices(2).tolist())
+    assert np.array_equal(a.draw(7).indices, b.draw(7).indices)
+    draws = [a.draw(s) for s in range(5)]  # 20 items: two passes over the 10
+    indices, passes = np.concatenate([d.indices for d in draws]), np.concatenate([d.passes for d in draws])
+    assert sorted(indices[:10].tolist()) == list(range(10))  # each item once per pass
+    assert passes.tolist() == [0] * 10 + [1] * 10
+    ranks = [BatchOrder(10, 4, seed=3, rank=r, world_size=2).draw(2) for r in range(2)]
+    by_item = lambda ds: sorted(zip(np.concatenate([d.indices for d in ds]).tolist(),
+                                    np.concatenate([d.passes for d in ds]).tolist()))
+    assert by_item(ranks) == by_item([a.draw(2)])  # the ranks share the global batch, passes included
 
 
 def test_loss_decreases_and_metrics_logged(tmp_path: Path):

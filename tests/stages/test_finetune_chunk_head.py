@@ -42,15 +42,18 @@ def test_a_negative_chunk_weight_is_refused_by_name(smoke_overrides):
         compose([*smoke_overrides, "finetune.chunk_regression_weight=-1"])
 
 
-def test_image_shift_translates_each_windows_images_together_and_repeats_for_the_same_batch():
+def test_image_shift_translates_each_windows_images_together_fresh_on_each_pass():
     frames = np.random.default_rng(0).integers(0, 256, (6, 16, 16, 3), dtype=np.uint8)
     rows = np.array([[0, 1], [2, 3], [4, 5]])
-    plain = ObservedImages(frames, rows)([0, 1, 2])
+    first_pass = [0, 0, 0]
+    plain = ObservedImages(frames, rows)([0, 1, 2], first_pass)
     shifted = ObservedImages(frames, rows, shift=2, seed=7)
-    out = shifted([0, 1, 2])
+    out = shifted([0, 1, 2], first_pass)
     assert out.shape == plain.shape
-    torch.testing.assert_close(out, shifted([0, 1, 2]))  # a resumed run draws the same offsets
-    torch.testing.assert_close(out[1:], shifted([1, 2]))  # and so does a rank holding part of the batch
+    torch.testing.assert_close(out, shifted([0, 1, 2], first_pass))  # a resumed run draws the same offsets
+    torch.testing.assert_close(out[1:], shifted([1, 2], [0, 0]))  # and so does a rank holding part of the batch
+    later = [shifted([0, 1, 2], [p, p, p]) for p in range(1, 6)]
+    assert any(not torch.equal(out[b], again[b]) for again in later for b in range(3))  # a fresh offset per pass
     padded = torch.nn.functional.pad(plain.flatten(0, 1), (2, 2, 2, 2), mode="replicate").view(3, 2, 3, 20, 20)
     for b in range(3):  # both keyframes of a window moved by one offset within +-2 px
         matches = [(dy, dx) for dy in range(5) for dx in range(5)
