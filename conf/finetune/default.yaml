@@ -10,7 +10,7 @@ lambda2: 0.01
 # actions (L1, this weight) beside the FAST cross-entropy; actions are still decoded as tokens.
 chunk_regression_weight: 0.0
 # Not in the paper: the observed images the visual stem reads are translated by up to this many
-# pixels (one random offset per training window, fixed for the run; the VQ ids are unchanged). 0: off.
+# pixels (a random offset per training window, drawn afresh on every pass; the VQ ids are unchanged). 0: off.
 image_shift: 0
 use_query: true
 init_from_pretrain: true

@@ -20,9 +20,6 @@ class Draw:
     indices: np.ndarray
     passes: np.ndarray
 
-    def __len__(self) -> int:
-        return len(self.indices)
-
 
 class BatchOrder:
     """Epoch-wise shuffled indices into a dataset of ``size`` items."""
