@@ -12,9 +12,14 @@ finetune:
   # Chosen on the validation seeds (docs/results.md): at 128,000 samples it doubled wo_la's success.
   chunk_regression_weight: 1.0
   # Not in the paper: ±2-pixel random shifts of the frames the visual stem reads, as pixel_bc
-  # trains with; chosen on the validation seeds with a shift drawn afresh at every draw, where
-  # this draws one per window (docs/results.md).
+  # trains with, drawn afresh on every pass over the windows; chosen on the validation seeds
+  # (docs/results.md).
   image_shift: 2
+  # Every window start (the default takes every 5th) and 128,000 samples: at 48,000 the decoder
+  # stays at the floor with either lever; at 128,000 with both it learns (docs/results.md).
+  window_stride: 1
+  curve_every: 1000
+  optim: {steps: 4000}
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
   # Narrow full-resolution levels: they dominate CPU time.
@@ -105,6 +110,6 @@ model:
     # Not in the paper: a convolutional stem adds a continuous feature of its cell to every
     # visual token of an observed frame (models/vla/visual_features.py). The paper preset reads ids only.
     visual_features: conv
-    visual_feature_width: 32
+    visual_feature_width: 16   # 1.5x cheaper a step than 32; the width of every 128,000-sample run (docs/results.md)
     visual_keypoints: 32     # with visual_features=keypoints
     visual_film: false       # the instruction FiLMs the stem (models/vla/visual_features.py)
