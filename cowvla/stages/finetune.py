@@ -58,7 +58,7 @@ def inputs(cfg: DictConfig) -> list[str]:
 
 def config_slice(cfg: DictConfig) -> dict:
     return {
-        "finetune": plain(cfg.finetune),
+        "finetune": {**plain(cfg.finetune), "demos_per_task": demo_subset(cfg)},
         "target": cfg.pretrain.target if uses_latent(cfg) else NO_TARGET,
         "vla": plain(cfg.model.vla),
         "layout": layout_for(cfg).to_dict(),
@@ -76,18 +76,27 @@ def latent_span(cfg: DictConfig) -> int:
     return cfg.finetune.n_keyframes * cfg.finetune.chunk_len
 
 
+def demo_subset(cfg: DictConfig) -> int | None:
+    """How many demos of every task co-fine-tuning reads, None for all of them. Asking for as many
+    as the benchmark has is all of them, so such a run (the data-efficiency sweep's largest point)
+    shares the artifacts of the run that sets no limit."""
+    k = cfg.finetune.demos_per_task
+    return None if k is None or k >= cfg.benchmark.demos_per_task else k
+
+
 def window_geometry(cfg: DictConfig) -> dict:
     ft = cfg.finetune
     return {"n_keyframes": ft.n_keyframes, "chunk_len": ft.chunk_len, "stride": ft.window_stride,
-            "demos_per_task": ft.demos_per_task}
+            "demos_per_task": demo_subset(cfg)}
 
 
 def windows(cfg: DictConfig, split: SplitFrames) -> np.ndarray:
     """``(M, 2)`` (episode, t) of every training window: N keyframes l_a steps apart."""
     ft = cfg.finetune
     starts = keyframe_windows(split.dataset, ft.n_keyframes, ft.chunk_len, ft.window_stride)
-    if ft.demos_per_task is not None:
-        starts = starts[np.isin(starts[:, 0], first_demos_per_task(split.dataset.task_indices, ft.demos_per_task))]
+    k = demo_subset(cfg)
+    if k is not None:
+        starts = starts[np.isin(starts[:, 0], first_demos_per_task(split.dataset.task_indices, k))]
     return starts
 
 

@@ -49,6 +49,21 @@ def test_data_efficiency_shares_everything_upstream_of_finetuning():
     assert len({k["finetune"] for k in keys}) == 8
 
 
+def test_data_efficiency_largest_point_is_the_unrestricted_run():
+    """Every demo the benchmark has is all of them: the sweep's 100-demo runs reuse the
+    fine-tuning, latents and evaluation of ``cowvla train`` instead of training them again."""
+    from cowvla.config.compose import compose
+
+    runs = {(cfg.ablation, cfg.finetune.demos_per_task): cfg
+            for _, cfg in run_configs("data_efficiency", load_sweep("data_efficiency"), [])}
+    for ablation in ("wo_la", "motion_cot"):
+        unrestricted = plan_keys(compose([f"+ablation={ablation}", "benchmark.demos_per_task=100"]))
+        largest = plan_keys(runs[ablation, 100])
+        for stage in ("finetune", "latents/finetune", "eval"):
+            assert largest.get(stage) == unrestricted.get(stage), stage
+        assert plan_keys(runs[ablation, 25])["finetune"] != unrestricted["finetune"]
+
+
 def test_first_demos_per_task_keeps_dataset_order_within_each_task():
     from cowvla.stages.finetune import first_demos_per_task
 
