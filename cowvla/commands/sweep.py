@@ -4,8 +4,8 @@ A sweep file (``sweeps/NAME.yaml``) gives ``base`` overrides and either ``points
 list of override lists), ``grid`` (a product) or ``optuna`` (a search space and an objective).
 Each run is one Hydra job running the pipeline; every stage whose key the runs share is built
 once (the λ grid pre-trains once) and a rerun after an interruption reuses what finished.
-At the end the paper-shaped table (rows = ``rows`` keys, columns = suites + average, Wilson
-intervals) is written as CSV, Markdown and LaTeX under ``paths.root/sweeps/NAME`` and logged
+At the end the paper-shaped table of every finished run (rows = ``rows`` keys, columns = suites +
+average, Wilson intervals; runs made by other ``--only`` calls included) is written as CSV, Markdown and LaTeX under ``paths.root/sweeps/NAME`` and logged
 to W&B in the sweep's group. ``--plan`` prints the runs and the artifacts they share.
 ``--dashboard`` serves an Optuna study's storage with optuna-dashboard on 127.0.0.1.
 """
@@ -197,8 +197,9 @@ def usage() -> str:
         "       cowvla sweep NAME --dashboard [--port 8080] [OVERRIDES ...]\n\n"
         f"sweeps: {', '.join(sweep_names())}\n"
         "-m runs it as a Hydra multirun; --plan prints every run's overrides and the stage artifacts\n"
-        "they share, running nothing; --only runs a subset of the runs by index; --dashboard serves an\n"
-        "Optuna sweep's study (its storage under paths.root/sweeps/NAME) with optuna-dashboard on 127.0.0.1."
+        "they share, running nothing; --only runs a subset of the runs by index (the table still covers\n"
+        "every finished run of the sweep); --dashboard serves an Optuna sweep's study (its storage\n"
+        "under paths.root/sweeps/NAME) with optuna-dashboard on 127.0.0.1."
     )
 
 
@@ -221,5 +222,5 @@ def run(args: list[str]) -> int:
     check_choices(cfg)
     _hydra_multirun(name, spec, overrides, launcher, Path(cfg.paths.root))
     if "optuna" not in spec:
-        write_results(name, spec, overrides)
+        write_results(name, load_sweep(name), overrides)  # every finished run, not only this call's
     return 0

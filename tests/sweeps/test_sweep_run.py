@@ -44,6 +44,11 @@ def test_two_run_sweep_shares_pretraining_survives_kill_and_writes_table(tmp_pat
     assert "| 0.0 | 0.0 |" in table and "| 0.1 | 0.0 |" in table and "Average" in table
     assert (tmp_path / "sweeps" / "lambda_grid" / "lambda_grid.tex").read_text().startswith("\\begin{tabular}")
 
+    subset = run_cli("sweep", "lambda_grid", "-m", "--only", "1", *SMOKE, f"paths.root={tmp_path}", timeout=600)
+    assert subset.returncode == 0, subset.stdout[-3000:] + subset.stderr[-3000:]
+    table = (tmp_path / "sweeps" / "lambda_grid" / "lambda_grid.md").read_text()
+    assert "| 0.0 | 0.0 |" in table and "| 0.1 | 0.0 |" in table  # run 0 finished earlier: still tabulated
+
 
 OPTUNA_SWEEP = """
 base: ["+ablation=motion_cot"]
