@@ -4,10 +4,11 @@ A sweep file (``sweeps/NAME.yaml``) gives ``base`` overrides and either ``points
 list of override lists), ``grid`` (a product) or ``optuna`` (a search space and an objective).
 Each run is one Hydra job running the pipeline; every stage whose key the runs share is built
 once (the λ grid pre-trains once) and a rerun after an interruption reuses what finished.
-At the end the paper-shaped table of every finished run (rows = ``rows`` keys, columns = suites +
-average, Wilson intervals; runs made by other ``--only`` calls included) is written as CSV, Markdown and LaTeX under ``paths.root/sweeps/NAME`` and logged
-to W&B in the sweep's group. ``--plan`` prints the runs and the artifacts they share.
-``--dashboard`` serves an Optuna study's storage with optuna-dashboard on 127.0.0.1.
+At the end the paper-shaped table of every finished run, runs of other ``--only`` calls
+included (rows = ``rows`` keys, columns = suites + average, Wilson intervals), is written as
+CSV, Markdown and LaTeX under ``paths.root/sweeps/NAME`` and logged to W&B in the sweep's group.
+``--plan`` prints the runs and the artifacts they share. ``--dashboard`` serves an Optuna
+study's storage with optuna-dashboard on 127.0.0.1.
 """
 
 from __future__ import annotations

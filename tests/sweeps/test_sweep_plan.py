@@ -7,6 +7,7 @@ import re
 import numpy as np
 import pytest
 
+from cowvla.config.compose import compose
 from cowvla.stages.sweeps import load_sweep, run_configs, sweep_points
 from cowvla.paths import sweep_names
 from cowvla.stages.pipeline import plan_keys
@@ -52,8 +53,6 @@ def test_data_efficiency_shares_everything_upstream_of_finetuning():
 def test_data_efficiency_largest_point_is_the_unrestricted_run():
     """Every demo the benchmark has is all of them: the sweep's 100-demo runs reuse the
     fine-tuning, latents and evaluation of ``cowvla train`` instead of training them again."""
-    from cowvla.config.compose import compose
-
     runs = {(cfg.ablation, cfg.finetune.demos_per_task): cfg
             for _, cfg in run_configs("data_efficiency", load_sweep("data_efficiency"), [])}
     for ablation in ("wo_la", "motion_cot"):
