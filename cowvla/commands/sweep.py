@@ -206,7 +206,8 @@ def usage() -> str:
 
 def run(args: list[str]) -> int:
     name, multirun, plan, only, port, overrides = _split_args(args)
-    spec = select_points(load_sweep(name), only)
+    whole = load_sweep(name)
+    spec = select_points(whole, only)
     launcher, overrides = _launcher(overrides)
     if port is not None:
         cfg = compose([*spec.get("base", []), *overrides])
@@ -223,5 +224,5 @@ def run(args: list[str]) -> int:
     check_choices(cfg)
     _hydra_multirun(name, spec, overrides, launcher, Path(cfg.paths.root))
     if "optuna" not in spec:
-        write_results(name, load_sweep(name), overrides)  # every finished run, not only this call's
+        write_results(name, whole, overrides)  # every finished run, not only this call's
     return 0
