@@ -16,7 +16,8 @@ finetune:
   # (docs/results.md).
   image_shift: 2
   # Every window start (the default takes every 5th) and 128,000 samples: at 48,000 the decoder
-  # stays at the floor with either lever; at 128,000 with both it learns on the validation seeds (docs/results.md).
+  # stays at the floor with either lever; at 128,000 with both it learns on the validation seeds
+  # (docs/results.md).
   window_stride: 1
   curve_every: 1000
   optim: {steps: 4000}
