@@ -104,6 +104,16 @@ def mask_fraction(diff_map: np.ndarray, mask: np.ndarray) -> float:
     return float(diff_map[mask].sum()) / total
 
 
+def dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    """A boolean ``(H, W)`` or ``(T, H, W)`` mask grown by ``radius`` pixels in every direction
+    (a square structuring element), frame by frame."""
+    if radius < 0:
+        raise ValueError(f"dilation radius must be >= 0, got {radius}")
+    kernel = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+    frames = mask.reshape(-1, *mask.shape[-2:]).astype(np.uint8)
+    return np.stack([cv2.dilate(frame, kernel) > 0 for frame in frames]).reshape(mask.shape)
+
+
 def shuffled_mask_baseline(diff_map: np.ndarray, mask: np.ndarray, rng: np.random.Generator, n: int = 100) -> np.ndarray:
     """`mask_fraction` of ``n`` copies of the mask shifted (circularly) to random positions.
 
@@ -238,7 +248,9 @@ def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
     (the arm at t and at the clip's start), with a shuffled baseline that moves the whole region
     sequence by one random shift. ``clip_mask_fraction`` is the coarser time-averaged version
     (mean change map against every pixel the arm covers in the clip), whose large mask makes
-    chance high.
+    chance high. ``truth_mask_fraction`` is the same share for the true change (the motion clip
+    against its first frame held still): the ceiling of ``mask_fraction``. ``mask_fraction_1px``
+    grows the region by one pixel, to tell a blurred arm from change where nothing moved.
     """
     rng = np.random.default_rng(cfg.analysis.seed)
     demos, windows, steps, motion, structure, dec = demo_clips(cfg, inputs)
@@ -254,8 +266,14 @@ def run(cfg: DictConfig, inputs: LMEInputs, out: Path) -> Written:
         truth = demos.state(e)[t0 + steps]
         shuffled = np.atleast_1d(_safe(shuffled_mask_baseline, result.diff, region, rng))  # [NaN]: no change
         shuffled_clip = np.atleast_1d(_safe(shuffled_mask_baseline, result.mean_map, arm, rng))
+        # The ground truth's own share (the clip against its first frame held still) is what a
+        # perfect extractor reaches; the share one pixel around the region is what a blur
+        # around a well-placed arm adds. Change beyond both lies where nothing moved.
+        truth_diff = difference_maps(motion[b], structure[b])
         row = dict(episode=e, start=t0, ee_path_px=path, mask_area=float(region.mean()),
                    mask_fraction=_safe(mask_fraction, result.diff, region),
+                   truth_mask_fraction=_safe(mask_fraction, truth_diff, region),
+                   mask_fraction_1px=_safe(mask_fraction, result.diff, dilate(region, 1)),
                    shuffled_mean=float(shuffled.mean()), shuffled_p95=float(np.percentile(shuffled, 95)),
                    clip_mask_area=float(arm.mean()), clip_mask_fraction=_safe(mask_fraction, result.mean_map, arm),
                    clip_shuffled_mean=float(shuffled_clip.mean()))

@@ -172,6 +172,8 @@ def test_cross_recon_and_sm_recon_on_a_tiny_store(lme_store):
     demos = pd.read_csv(out / "cross_recon_demos.csv")
     assert len(demos) == 3 and demos["mask_area"].between(0, 1).all()
     assert demos["mask_fraction"].between(0, 1).all() and demos["shuffled_mean"].between(0, 1).all()
+    assert (demos["mask_fraction_1px"] >= demos["mask_fraction"]).all()  # a larger region holds more
+    assert (demos["truth_mask_fraction"] > 0.7).all()  # what truly changes is the arm (and what it carries)
     summary = json.loads((out / "cross_recon.json").read_text())["mean"]
     assert summary["n_demos"] == 3
     wins = (demos["mask_fraction"] > demos["shuffled_mean"]).sum()

@@ -4,6 +4,7 @@ import pytest
 
 from analysis.cross_recon import (
     analyze_cross_recon,
+    dilate,
     estimate_trajectory,
     heatmap_overlay,
     mask_fraction,
@@ -150,3 +151,26 @@ def test_plot_cross_recon_writes_png_and_per_frame_csv(tmp_path):
 def test_mismatched_clips_are_rejected():
     with pytest.raises(ValueError, match="differ in shape"):
         analyze_cross_recon(np.zeros((3, 8, 8, 3), np.uint8), np.zeros((3, 8, 9, 3), np.uint8))
+
+
+def test_dilate_grows_a_mask_by_its_radius_in_every_frame():
+    mask = np.zeros((2, 9, 9), bool)
+    mask[0, 4, 4] = True
+    mask[1, 0, 8] = True
+    grown = dilate(mask, 1)
+    assert grown[0].sum() == 9 and grown[0, 3:6, 3:6].all()  # a point becomes a 3x3 square
+    assert grown[1].sum() == 4 and grown[1, :2, 7:].all()  # clipped at the corner, not wrapped
+    np.testing.assert_array_equal(dilate(mask, 0), mask)
+    assert dilate(mask[0], 2).sum() == 25  # one (H, W) frame works too
+    with pytest.raises(ValueError, match="radius"):
+        dilate(mask, -1)
+
+
+def test_a_blurred_change_around_the_mask_is_caught_by_the_grown_mask():
+    # A square drawn with a one-pixel halo: the mask itself holds only part of the change, the
+    # mask grown by one pixel holds all of it.
+    mask = np.zeros((20, 20), bool)
+    mask[8:12, 8:12] = True
+    diff = np.where(dilate(mask, 1), 10.0, 0.0)
+    assert mask_fraction(diff, mask) == pytest.approx(16 / 36)
+    assert mask_fraction(diff, dilate(mask, 1)) == pytest.approx(1.0)
