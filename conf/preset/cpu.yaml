@@ -51,7 +51,9 @@ model:
     num_frames: ${lme.clip_len}
     in_channels: 3
     patch_size: 4
-    channels: [64, 128]
+    # Half the width of the first cpu extractor trains twice as many clips a second and measured
+    # the same arm share and z_m probe; the main job scored 0.319 with it against 0.273 (docs/results.md).
+    channels: [32, 64]
     num_res_blocks: 1
     temporal_kernel: 3
     norm_groups: 8

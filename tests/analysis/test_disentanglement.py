@@ -6,11 +6,12 @@ a demo's motion (cross-reconstruction), and let a linear probe read the end effe
 displacement over a clip from z_m much better than from z_s.
 
 Slow tier: ``STEPS`` training steps instead of the preset's 1,000, so the thresholds are this
-budget's own. One training at this budget (9.2 minutes on one loaded thread) measured z_m R²
-0.83, z_s R² 0.25 against 0.34 for z_s of the clip's first frame held still, an arm share of
-0.29 against 0.18 shifted (16 of 16 demos above it), and a motion-swap share of 0.30 against
-0.19. Issue 21's targets (arm share ≥ 0.5, z_s ≤ 0.2) are not reached; docs/results.md, "The
-latent motion extractor", says why z_s cannot go far below the still-frame reference here.
+budget's own. One training at this budget (559 s on one loaded thread) measured z_m R² 0.87,
+z_s R² 0.27 against 0.43 for z_s of the clip's first frame held still, an arm share of 0.34
+against 0.18 shifted (16 of 16 demos above it), and a motion-swap share of 0.36 against 0.19.
+Issue 21's targets (arm share ≥ 0.5, z_s ≤ 0.2) are not reached; docs/results.md, "The latent
+motion extractor", says why z_s cannot go far below the still-frame reference here and where
+the rest of the change falls.
 """
 
 from __future__ import annotations
@@ -26,9 +27,9 @@ from tests.conftest import run_cli
 
 pytestmark = pytest.mark.slow
 
-STEPS = 400
-PROBE_ZM = 0.7  # measured 0.83
-ARM_SHARE = 0.24  # measured 0.29; the shifted region collects 0.18
+STEPS = 600
+PROBE_ZM = 0.75  # measured 0.87
+ARM_SHARE = 0.28  # measured 0.34; the shifted region collects 0.18
 
 
 def test_motion_latent_moves_the_arm_and_carries_its_displacement(tmp_path):
