@@ -52,7 +52,8 @@ model:
     in_channels: 3
     patch_size: 4
     # Half the width of the first cpu extractor trains twice as many clips a second and measured
-    # the same arm share and z_m probe; the main job scored 0.319 with it against 0.273 (docs/results.md).
+    # the same arm share and z_m probe; its main job matched the wide one's on the validation
+    # seeds (docs/results.md).
     channels: [32, 64]
     num_res_blocks: 1
     temporal_kernel: 3
