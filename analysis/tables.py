@@ -183,6 +183,74 @@ def write_table(
     return files
 
 
+# --- the measures that rank runs below full success ------------------------------------
+
+MEASURES = {"progress": "progress", "grasp": "grasp", "distance": "final distance"}
+Z95 = 1.96
+
+
+def _pooled_mean(group: pd.DataFrame, name: str) -> tuple[float, float, float]:
+    """The episode-weighted mean of per-suite (or per-seed) means and its normal 95 % interval,
+    each part's standard error read back from its own interval (stratified: parts are independent);
+    clipped to what the measure can take (progress a fraction, distance not negative)."""
+    part = group[group[f"{name}_n"] > 0]
+    if part.empty:
+        return np.nan, np.nan, np.nan
+    n = part[f"{name}_n"].to_numpy(float)
+    mean = part[name].to_numpy(float)
+    # The summary clips progress intervals to [0, 1]: the unclipped side gives the half-width.
+    half = np.maximum(mean - part[f"{name}_low"].to_numpy(float), part[f"{name}_high"].to_numpy(float) - mean)
+    pooled = float((n * mean).sum() / n.sum())
+    se = float(np.sqrt(((n * half / Z95) ** 2).sum()) / n.sum())
+    high = pooled + Z95 * se
+    return pooled, max(0.0, pooled - Z95 * se), min(1.0, high) if name == "progress" else high
+
+
+def measures_table(long: pd.DataFrame, row_keys: Sequence[str]) -> pd.DataFrame:
+    """Per row: average subgoal progress, correct-object grasp rate and final distance of the
+    target to its region, each with its 95 % interval, over every suite and seed of the row.
+
+    ``long`` is `cowvla.stages.sweeps.results_table`'s frame. Grasps pool their counts (Wilson);
+    progress and distance pool the suites' means weighted by episodes. Columns: the row keys,
+    then ``M``, ``M_low``, ``M_high`` for each of `MEASURES`; NaN where a row has none."""
+    row_keys = list(row_keys)
+    records = []
+    for key, group in long.groupby(row_keys, sort=False, dropna=False):
+        record = dict(zip(row_keys, key if isinstance(key, tuple) else (key,)))
+        for name in ("progress", "distance"):
+            record[name], record[f"{name}_low"], record[f"{name}_high"] = _pooled_mean(group, name)
+        s, n = int(group["grasp_successes"].sum()), int(group["grasp_n"].sum())
+        record["grasp"], (record["grasp_low"], record["grasp_high"]) = (s / n, wilson_interval(s, n)) if n else (np.nan, (np.nan, np.nan))
+        records.append(record)
+    return pd.DataFrame(records, columns=[*row_keys, *(f"{m}{end}" for m in MEASURES for end in ("", "_low", "_high"))])
+
+
+def measures_markdown(table: pd.DataFrame, row_keys: Sequence[str], digits: int = 3, ci_digits: int = 2) -> str:
+    """The measures table as Markdown, ``0.367 [0.34, 0.40]`` per cell, ``–`` where a row has none."""
+    row_keys = list(row_keys)
+    lines = [[*row_keys, *MEASURES.values()], ["---"] * len(row_keys) + [":---:"] * len(MEASURES)]
+    keys = table[row_keys].astype(str).map(lambda v: v.replace("|", r"\|"))  # per column: ints stay ints
+    for i in table.index:
+        cells = keys.loc[i].tolist()
+        for m in MEASURES:
+            r = table.at[i, m]
+            cells.append(MISSING if np.isnan(r) else
+                         f"{r:.{digits}f} [{table.at[i, f'{m}_low']:.{ci_digits}f}, {table.at[i, f'{m}_high']:.{ci_digits}f}]")
+        lines.append(cells)
+    return "\n".join("| " + " | ".join(str(v) for v in line) + " |" for line in lines) + "\n"
+
+
+def write_measures(long: pd.DataFrame, row_keys: Sequence[str], out_dir: str | Path, stem: str) -> tuple[Path, Path]:
+    """Write ``<stem>_measures.csv`` (numbers) and ``<stem>_measures.md``; return their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = measures_table(long, row_keys)
+    csv, md = out / f"{stem}_measures.csv", out / f"{stem}_measures.md"
+    table.to_csv(csv, index=False)
+    md.write_text(measures_markdown(table, row_keys))
+    return csv, md
+
+
 # --- cowvla analyze ----------------------------------------------------------------------
 
 DESCRIPTION = 'paper-shaped success table of a sweep, CSV/Markdown/LaTeX (Tables 3-6)'
@@ -197,5 +265,6 @@ def find(cfg: DictConfig, overrides: list[str]) -> Found:
 def run(cfg: DictConfig, results: SweepResults, out: Path) -> Written:
     table = success_table(results.long, row_keys=results.rows)
     files = write_table(table, out, results.name)
+    measures = write_measures(results.long, results.rows, out, results.name)
     metrics = {"rows": len(table.keys), "best_average": float(table.rate["Average"].max())}
-    return Written([files.csv, files.md, files.tex], metrics)
+    return Written([files.csv, files.md, files.tex, *measures], metrics)

@@ -171,7 +171,7 @@ def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher:
 
 
 def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
-    from analysis.tables import success_table, write_table
+    from analysis.tables import success_table, write_measures, write_table
 
     long = results_table(name, spec, overrides)
     if long.empty:
@@ -181,8 +181,10 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
     out = Path(cfg.paths.root) / "sweeps" / name
     table = success_table(long, row_keys=list(spec.rows))
     files = write_table(table, out, name)
+    measures_csv, measures_md = write_measures(long, list(spec.rows), out, name)
     print(files.md.read_text())
-    print(f"tables: {files.csv} {files.md} {files.tex}")
+    print(measures_md.read_text())
+    print(f"tables: {files.csv} {files.md} {files.tex} {measures_csv} {measures_md}")
     if "plot" in spec:
         from analysis.data_efficiency import plot_data_efficiency
 

@@ -87,7 +87,10 @@ def run_configs(name: str, spec: DictConfig, overrides: list[str]) -> list[tuple
 
 
 def results_table(name: str, spec: DictConfig, overrides: list[str]) -> pd.DataFrame:
-    """Long results (row keys, suite, successes, n) of every finished run of a points/grid sweep."""
+    """Long results of every finished run of a points/grid sweep: one record per run and suite
+    with the row keys, ``suite``, ``successes`` and ``n``, and the measures that rank runs below
+    full success: ``progress`` and ``distance`` (mean, ``_low``, ``_high`` of its interval, ``_n``
+    episodes; NaN where the suite has none) and ``grasp_successes`` / ``grasp_n``."""
     rows = list(spec.get("rows", []))
     records = []
     for point, cfg in run_configs(name, spec, overrides):
@@ -97,5 +100,17 @@ def results_table(name: str, spec: DictConfig, overrides: list[str]) -> pd.DataF
         summary = json.loads((artifact.path / "summary.json").read_text())
         keys = {k: OmegaConf.select(cfg, k) for k in rows}
         for suite, r in summary["suites"].items():
-            records.append({**keys, "suite": suite, "successes": r["successes"], "n": r["n"]})
+            records.append({**keys, "suite": suite, "successes": r["successes"], "n": r["n"],
+                            **_mean_columns("progress", r.get("progress")),
+                            **_mean_columns("distance", r.get("final_distance")),
+                            "grasp_successes": r.get("grasp", {}).get("successes", 0),
+                            "grasp_n": r.get("grasp", {}).get("n", 0)})
     return pd.DataFrame(records)
+
+
+def _mean_columns(name: str, measure: dict | None) -> dict:
+    """A summary's ``{mean, ci_low, ci_high, n}`` as flat ``name``, ``name_low``, ``name_high``, ``name_n``."""
+    if not measure:
+        return {name: float("nan"), f"{name}_low": float("nan"), f"{name}_high": float("nan"), f"{name}_n": 0}
+    return {name: measure["mean"], f"{name}_low": measure["ci_low"], f"{name}_high": measure["ci_high"],
+            f"{name}_n": measure["n"]}

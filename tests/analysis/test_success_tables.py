@@ -84,3 +84,41 @@ def test_lambda_keys_missing_cells_and_raw_headers(tmp_path):
     assert numbers["long"].isna().tolist() == [False, True]
     assert files.md.read_text() == to_markdown(table)
     assert files.tex.read_text() == to_latex(table)
+
+
+def measures_long():
+    """Two variants: the first over two suites (one without a place predicate), the second with
+    a progress interval the summary clipped at 0."""
+    columns = ["variant", "suite", "successes", "n", "progress", "progress_low", "progress_high", "progress_n",
+               "distance", "distance_low", "distance_high", "distance_n", "grasp_successes", "grasp_n"]
+    nan = float("nan")
+    return pd.DataFrame(
+        [
+            ("motion", "spatial", 40, 100, 0.5, 0.4, 0.6, 100, 0.2, 0.15, 0.25, 100, 30, 50),
+            ("motion", "object", 20, 100, 0.3, 0.22, 0.38, 100, nan, nan, nan, 0, 20, 50),
+            ("wo_la", "spatial", 1, 100, 0.02, 0.0, 0.06, 100, nan, nan, nan, 0, 0, 0),
+        ],
+        columns=columns,
+    )
+
+
+def test_measures_pool_suites_by_episodes_and_grasps_by_counts(tmp_path):
+    from analysis.tables import measures_markdown, measures_table, write_measures
+
+    table = measures_table(measures_long(), ["variant"]).set_index("variant")
+    se = ((100 * 0.1 / 1.96) ** 2 + (100 * 0.08 / 1.96) ** 2) ** 0.5 / 200
+    assert table.loc["motion", "progress"] == pytest.approx(0.4)
+    assert table.loc["motion", ["progress_low", "progress_high"]].tolist() == pytest.approx([0.4 - 1.96 * se, 0.4 + 1.96 * se])
+    assert table.loc["motion", ["grasp", "grasp_low", "grasp_high"]].tolist() == pytest.approx([0.5, *wilson_interval(50, 100)])
+    # the suite without a place predicate has no distance: the row's is the other suite's alone
+    assert table.loc["motion", ["distance", "distance_low", "distance_high"]].tolist() == pytest.approx([0.2, 0.15, 0.25])
+    # a clipped lower bound: the upper side gives the half-width back, and the pooled one is clipped again
+    assert table.loc["wo_la", ["progress_low", "progress_high"]].tolist() == pytest.approx([0.0, 0.06])
+    md = measures_markdown(measures_table(measures_long(), ["variant"]), ["variant"]).splitlines()
+    assert md[0] == "| variant | progress | grasp | final distance |"
+    assert md[3] == "| wo_la | 0.020 [0.00, 0.06] | – | – |"
+    csv, written = write_measures(measures_long(), ["variant"], tmp_path, "t")
+    assert written.read_text().splitlines() == md
+    assert pd.read_csv(csv).columns[0] == "variant"
+    numeric = measures_long().assign(variant=[2, 2, 5])  # integer keys print as integers
+    assert measures_markdown(measures_table(numeric, ["variant"]), ["variant"]).splitlines()[3].startswith("| 5 | 0.020")

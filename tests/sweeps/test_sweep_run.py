@@ -43,6 +43,8 @@ def test_two_run_sweep_shares_pretraining_survives_kill_and_writes_table(tmp_pat
     table = (tmp_path / "sweeps" / "lambda_grid" / "lambda_grid.md").read_text()
     assert "| 0.0 | 0.0 |" in table and "| 0.1 | 0.0 |" in table and "Average" in table
     assert (tmp_path / "sweeps" / "lambda_grid" / "lambda_grid.tex").read_text().startswith("\\begin{tabular}")
+    measures = (tmp_path / "sweeps" / "lambda_grid" / "lambda_grid_measures.md").read_text().splitlines()
+    assert measures[0] == "| finetune.lambda1 | finetune.lambda2 | progress | grasp | final distance |" and len(measures) == 4
 
     subset = run_cli("sweep", "lambda_grid", "-m", "--only", "1", *SMOKE, f"paths.root={tmp_path}", timeout=600)
     assert subset.returncode == 0, subset.stdout[-3000:] + subset.stderr[-3000:]
@@ -145,3 +147,5 @@ def test_real_smoke_sweep_feeds_the_sensitivity_and_table_analyses(tmp_path: Pat
     assert tables.returncode == 0, tables.stderr[-3000:]
     md = (tmp_path / "analysis" / "tables" / "n_la_grid.md").read_text()
     assert "| 1 | 5 |" in md and "| 2 | 10 |" in md
+    measures = (tmp_path / "analysis" / "tables" / "n_la_grid_measures.md").read_text()
+    assert "| 1 | 5 |" in measures and "| progress |" in measures
