@@ -34,6 +34,10 @@ perf:                 # how fast, not what: never part of an artifact key (`cowv
   attention: sdpa     # the decoder's attention: sdpa (torch's fused kernel) | eager (matmul + softmax)
   compile: false      # torch.compile each decoder layer (inductor; the first steps compile)
   shard: none         # the VLA decoder under torchrun: none (DDP, full weights on every rank) | fsdp2 (fully_shard per layer)
+  # bf16 autocast on CPU, as on CUDA: fast where the CPU has bf16 matrix units (AMX); pair it with
+  # attention=eager (torch's fused CPU attention is slower in bf16). It rounds as a GPU does and,
+  # like the device, is not part of an artifact key: use stages.force to retrain a cached stage.
+  cpu_bf16: false
 artifacts:
   verify: size        # checks before reusing an artifact: size (manifest + file sizes) | full (+ checksums)
   on_damage: error    # a damaged artifact: error (one line naming the file) | rebuild (warn, rebuild it)

@@ -1,7 +1,7 @@
 """``cowvla bench train``: the VLA stages' training step, every variant side by side in one process.
 
     cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]
-                       [--compare perf.KEY=VALUE] [OVERRIDES]
+                       [--compare perf.KEY=VALUE[,perf.KEY=VALUE]] [OVERRIDES]
 
 For each variant (an ablation) and each stage it trains, the stage's own `setup` gives the
 decoder and its batches; then, on the same batches from the same initial weights:
@@ -10,7 +10,7 @@ decoder and its batches; then, on the same batches from the same initial weights
   configured, checkpoints at the stage's interval) for W + N steps;
 - a bare PyTorch loop (`throughput.bare_loop`): forward, loss, backward, clip, AdamW;
 - the matmul peak of this machine in the training dtype, measured once at the start;
-- with ``--compare perf.KEY=VALUE``, the framework again with that lever set (a fresh setup,
+- with ``--compare perf.KEY=VALUE[,...]``, the framework again with those levers set (a fresh setup,
   the same batches), so its effect is a ratio measured in the same run.
 
 It reports the median step after W warm-up steps, samples/s, tokens/s (real tokens), the
@@ -58,7 +58,7 @@ BENCH_FILE = throughput.BENCH_FILE
 FLAGS = {"--variants": "a comma-separated list of ablations", "--stages": "pretrain and/or finetune",
          "--steps": "timed steps, an integer >= 1", "--warmup": "warm-up steps, an integer >= 0",
          "--eval-envs": "environments deciding together, an integer >= 0",
-         "--compare": "one perf.KEY=VALUE override (a speed lever)"}
+         "--compare": "perf.KEY=VALUE overrides, comma-separated (speed levers)"}
 
 
 def parse(args: list[str]) -> tuple[dict, list[str]]:
@@ -83,7 +83,7 @@ def parse(args: list[str]) -> tuple[dict, list[str]]:
 
 def _flag_value(flag: str, value: str):
     if flag == "--compare":
-        if not value.startswith("perf.") or "=" not in value:
+        if not all(v.startswith("perf.") and "=" in v for v in value.split(",")):
             raise UserError(f"bench train --compare={value}: expected {FLAGS[flag]}")
         return value
     if flag in ("--steps", "--warmup", "--eval-envs"):
@@ -135,7 +135,7 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
     peak_gb, base_gb = memory.read(), memory.base
     compared = {}
     if opts["compare"]:
-        lever = OmegaConf.merge(cfg, OmegaConf.from_dotlist([opts["compare"]]))
+        lever = OmegaConf.merge(cfg, OmegaConf.from_dotlist(opts["compare"].split(",")))
         other = STAGE_MODULES[stage].setup(StageContext(cfg=lever, store=ctx.store, inputs=inputs, device=device))
         other_step = throughput.median_after(
             _framework(lever, stage, other, optim, work / f"{cfg.ablation}-{stage}-compare", device).step_seconds,
@@ -169,7 +169,8 @@ def _framework(cfg: DictConfig, stage: str, prepared, optim, work: Path, device:
     local = OmegaConf.merge(cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
     with start_run(local, stage, "bench", work.parent / "runs") as run:
         return train(VLATraining(prepared.model), prepared.make_batch, len(prepared.sequences), optim, work, run,
-                     seed=cfg.seed, device=device, desc=f"{cfg.ablation} {stage}", prefetch=cfg.perf.prefetch)
+                     seed=cfg.seed, device=device, desc=f"{cfg.ablation} {stage}", prefetch=cfg.perf.prefetch,
+                     cpu_bf16=cfg.perf.cpu_bf16)
 
 
 def policy_decisions(cfg: DictConfig, ctx: StageContext, model, num_envs: int, decisions: int = 3) -> dict:
@@ -240,7 +241,7 @@ def bench_train_command(args: list[str]) -> dict:
     opts, overrides = parse(args)
     base = compose(overrides)
     if opts["compare"]:
-        compose([*overrides, opts["compare"]])  # a bad lever ends here, before anything runs
+        compose([*overrides, *opts["compare"].split(",")])  # a bad lever ends here, before anything runs
     if base.threads > 0:
         torch.set_num_threads(base.threads)
     peak = throughput.matmul_peak(pick_device(base.device))

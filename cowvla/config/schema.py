@@ -225,6 +225,7 @@ class PerfConf:
     attention: str = MISSING  # sdpa | eager
     compile: bool = MISSING  # torch.compile each decoder layer
     shard: str = MISSING  # none | fsdp2 (cowvla.training.sharding)
+    cpu_bf16: bool = MISSING  # bf16 autocast when training on CPU (CUDA always trains with it)
 
 
 @dataclass

@@ -75,7 +75,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     video = load_split(ctx.input_path("data") / "video")
     rows = clip_rows(video, cfg)
     result = train(model, lambda draw: _batch(video, rows[draw.indices]), len(rows), cfg.lam.optim, out, ctx.tracker,
-                   seed=cfg.seed, device=ctx.device, desc=f"lam {kind}")
+                   seed=cfg.seed, device=ctx.device, desc=f"lam {kind}", cpu_bf16=cfg.perf.cpu_bf16)
     model.eval()
     ids = []
     for i in tqdm(range(0, len(rows), ENCODE_BATCH), desc="lam ids", leave=False):

@@ -111,7 +111,7 @@ def _train_on(training: VAETraining, split: SplitFrames, starts: np.ndarray, f: 
     adversary = (Adversary(training.loss.discriminator, training.discriminator_losses, disc_lr)
                  if training.loss.discriminator is not None else None)
     return train(training, make_batch, len(starts), optim, work, ctx.tracker, seed=ctx.cfg.seed,
-                 device=ctx.device, adversary=adversary, desc=desc)
+                 device=ctx.device, adversary=adversary, desc=desc, cpu_bf16=ctx.cfg.perf.cpu_bf16)
 
 
 def build(ctx: StageContext, out: Path) -> dict:

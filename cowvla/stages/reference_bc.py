@@ -77,7 +77,7 @@ def _fit(ctx: StageContext, out: Path, model: torch.nn.Module, inputs, text_ids,
         return {"inputs": x, "text_ids": text_ids[idx], "target": targets[idx]}
 
     result = train(_ChunkBC(model, augment), make_batch, len(targets), optim, out, ctx.tracker, seed=ctx.cfg.seed,
-                   device=ctx.device, desc=desc)
+                   device=ctx.device, desc=desc, cpu_bf16=ctx.cfg.perf.cpu_bf16)
     model.save_pretrained(out / MODEL_DIR)
     return {"samples": len(targets), "steps": result.steps, "samples_seen": result.steps * optim.batch_size,
             "train_seconds": result.seconds,

@@ -105,7 +105,8 @@ def train_setup(ctx, setup: VLASetup, out: Path, on_checkpoint=None) -> TrainRes
               "(start it with torchrun --nproc_per_node=K to shard)", file=sys.stderr)
     return train(VLATraining(setup.model), setup.make_batch, len(setup.sequences), setup.optim, out, ctx.tracker,
                  seed=ctx.cfg.seed, device=ctx.device, desc=setup.desc, on_checkpoint=on_checkpoint,
-                 world=ctx.world, prefetch=ctx.cfg.perf.prefetch, shard=ctx.cfg.perf.shard)
+                 world=ctx.world, prefetch=ctx.cfg.perf.prefetch, shard=ctx.cfg.perf.shard,
+                 cpu_bf16=ctx.cfg.perf.cpu_bf16)
 
 
 class VLATraining(torch.nn.Module):

@@ -3,7 +3,7 @@
 A stage hands over a model whose ``training_losses(batch, step)`` returns ``(loss, metrics)``,
 a ``make_batch(draw)`` function (``draw``: a `cowvla.training.batches.Draw`, the step's dataset
 indices and the pass over the dataset each belongs to), and its optimisation config. The loop owns AdamW with
-linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU),
+linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU unless ``cpu_bf16``),
 DistributedDataParallel when the stage is trained by every rank of a torchrun job (``world``;
 see `cowvla.training.distributed`) or FSDP2 with ``shard="fsdp2"`` (`cowvla.training.sharding`),
 a progress bar with loss and throughput, periodic metrics, atomic checkpoints (rank 0 writes,
@@ -90,6 +90,13 @@ def _to_device(batch: Batch, device: torch.device) -> Batch:
     return {k: v.to(device, non_blocking=True) if torch.is_tensor(v) else v for k, v in batch.items()}
 
 
+def training_autocast(device: torch.device, cpu_bf16: bool = False) -> torch.autocast:
+    """bf16 autocast on CUDA, and on CPU when ``cpu_bf16`` (``perf.cpu_bf16``); otherwise fp32."""
+    if device.type == "cuda":
+        return torch.autocast("cuda", dtype=torch.bfloat16)
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=cpu_bf16)
+
+
 def train(
     model: torch.nn.Module,
     make_batch: Callable[[Draw], Batch],
@@ -105,6 +112,7 @@ def train(
     world: World = SINGLE,
     prefetch: bool = False,
     shard: str = "none",
+    cpu_bf16: bool = False,
 ) -> TrainResult:
     """Train ``model`` for ``optim.steps`` steps, resuming from ``work_dir/checkpoints``.
 
@@ -143,7 +151,7 @@ def train(
     start = load_checkpoint(ckpt, modules, optimizers, schedulers) if ckpt.is_file() else 0
     if start and world.main:
         print(f"[{desc}] resuming from checkpoint at step {start}", file=sys.stderr)
-    autocast = torch.autocast("cuda", dtype=torch.bfloat16) if device.type == "cuda" else torch.autocast("cpu", enabled=False)
+    autocast = training_autocast(device, cpu_bf16)
     bar = tqdm(range(start, optim.steps), desc=desc, initial=start, total=optim.steps,
                disable=not world.main, dynamic_ncols=True, leave=False)
     batches = _batches(lambda step: _to_device(make_batch(order.draw(step)), device), start, optim.steps, prefetch)

@@ -102,7 +102,7 @@ CATALOGUE = [
     ("bench-train-unknown-variant", ["bench", "train", "--variants", "motion,nope"],
      "bench train --variants=motion,nope: nope is not one of", None),
     ("bench-train-bad-steps", ["bench", "train", "--steps", "0"], "bench train --steps=0: expected timed steps, an integer >= 1", None),
-    ("bench-train-bad-compare", ["bench", "train", "--compare", "threads=2"], "bench train --compare=threads=2: expected one perf.KEY=VALUE override", None),
+    ("bench-train-bad-compare", ["bench", "train", "--compare", "threads=2"], "bench train --compare=threads=2: expected perf.KEY=VALUE overrides, comma-separated", None),
     ("data-no-action", ["data"], "data: expected one of generate, info", None),
     ("artifacts-no-action", ["artifacts"], "artifacts: expected one of verify", None),
     ("artifacts-unknown", ["artifacts", "verify", "vq/0123"], "artifacts verify vq/0123: no such artifact", None),

@@ -10,7 +10,7 @@ from cowvla.cli import main
 
 def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_overrides, tmp_path, capsys):
     code = main(["bench", "train", "--variants", "wo_la,motion_cot", "--steps", "3", "--warmup", "1",
-                 "--profile", "--eval-envs", "6", "--compare", "perf.prefetch=true", "threads=1", *smoke_overrides])
+                 "--profile", "--eval-envs", "6", "--compare", "perf.prefetch=true,perf.cpu_bf16=true", "threads=1", *smoke_overrides])
     out = capsys.readouterr().out
     assert code == 0
     path = Path(out.split("bench: ", 1)[1].split()[0])
@@ -29,11 +29,11 @@ def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_
         assert 0 < r["mfu"] < 1 and r["peak_memory_gb"] > 0
         assert r["profile"] and all(op["self_cpu_ms"] >= 0 for op in r["profile"])
         # the lever's framework steps, timed in the same run on the same batches
-        assert r["compare"] == "perf.prefetch=true" and r["compare_speedup"] == pytest.approx(r["step_s"] / r["compare_step_s"])
+        assert r["compare"] == "perf.prefetch=true,perf.cpu_bf16=true" and r["compare_speedup"] == pytest.approx(r["step_s"] / r["compare_step_s"])
         if r["stage"] == "finetune":  # its closed-loop policy decided for 6 environments at once
             assert r["eval_envs"] == 6 and r["decisions_per_s"] == pytest.approx(6 / r["decision_s"])
     # the pre-training sequence [T, v1, Q, vf] is shorter than fine-tuning's two keyframes + chunks
     rows = {(r["variant"], r["stage"]): r for r in result["rows"]}
     assert rows[("motion_cot", "pretrain")]["mean_length"] < rows[("motion_cot", "finetune")]["mean_length"]
     assert "fw/bare" in out and "matmul peak" in out and "framework / bare <= 1.10" in out
-    assert "perf.prefetch=true: motion_cot pretrain step" in out
+    assert "perf.prefetch=true,perf.cpu_bf16=true: motion_cot pretrain step" in out

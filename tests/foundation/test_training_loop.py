@@ -77,6 +77,23 @@ def test_loss_decreases_and_metrics_logged(tmp_path: Path):
     assert {"lr", "samples_per_s", "tokens_per_s", "peak_memory_gb", "grad_norm"} <= set(tracker.rows[-1][1])
 
 
+class _DtypeRecorder(_Regression):
+    """Records the dtype its first layer computes in: what autocast did to the forward."""
+
+    def training_losses(self, batch, step):
+        self.seen = self.net[0](batch["x"]).dtype
+        return super().training_losses(batch, step)
+
+
+@pytest.mark.parametrize("cpu_bf16, computed", [(False, torch.float32), (True, torch.bfloat16)])
+def test_cpu_bf16_runs_the_forward_in_bf16_and_keeps_fp32_weights(tmp_path: Path, cpu_bf16, computed):
+    model = _DtypeRecorder()
+    result = train(model, _make_batch, 64, _optim(steps=40), tmp_path, _Tracker(), seed=0, cpu_bf16=cpu_bf16)
+    assert model.seen == computed
+    assert all(p.dtype == torch.float32 for p in model.parameters())  # AdamW updates fp32 master weights
+    assert result.final_metrics["mse"] < 1.0  # it still learns: the targets' variance is about 5
+
+
 def test_resume_matches_uninterrupted_run(tmp_path: Path):
     torch.manual_seed(0)
     full = _Regression()
