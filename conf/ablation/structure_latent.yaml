@@ -1,6 +1,7 @@
 # @package _global_
 # Paper Table 3, "structure latent" (0.817): the query regresses the extractor's structure
-# latent z_s in pre-training (no vf); fine-tuning adds no latent or visual term.
+# latent z_s in pre-training (no vf); fine-tuning, as for the other latent-action rows, reads
+# actions only: no query, no latent or visual term.
 ablation: structure_latent
 pretrain:
   target: structure
