@@ -26,9 +26,10 @@ from cowvla.paths import sweep_names
 
 AVERAGE = "Average"
 MISSING = "–"
+Z95 = 1.96  # the normal quantile of every 95 % interval here
 
 
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval for a binomial rate; stays inside [0, 1] even at 0 or n successes."""
     if n <= 0 or not 0 <= successes <= n:
         raise ValueError(f"need 0 <= successes <= n and n > 0, got successes={successes}, n={n}")
@@ -116,15 +117,23 @@ def format_cells(table: SuccessTable, digits: int = 3, ci_digits: int = 2) -> pd
     return pd.concat([table.keys.astype(str), _cells(table, "{}", digits, ci_digits)], axis=1)
 
 
+def _markdown_keys(keys: pd.DataFrame) -> pd.DataFrame:
+    """Row-key cells as text, column by column (integer keys stay integers); a bare | would split the cell."""
+    return keys.astype(str).map(lambda v: v.replace("|", r"\|"))
+
+
+def _markdown_lines(header: Sequence[str], key_count: int, rows) -> str:
+    """``header``, then the alignment row (keys left, values centred), then ``rows`` as Markdown."""
+    align = ["---"] * key_count + [":---:"] * (len(header) - key_count)
+    return "\n".join("| " + " | ".join(str(v) for v in line) + " |" for line in [header, align, *rows]) + "\n"
+
+
 def to_markdown(table: SuccessTable, digits: int = 3, ci_digits: int = 2, headers: Mapping[str, str] | None = None) -> str:
     """A GitHub-flavoured Markdown table, best rate per column in ``**bold**``."""
     headers = dict(headers or {})
     names = [headers.get(c, c) for c in [*table.keys.columns, *table.columns]]
-    keys = table.keys.astype(str).map(lambda v: v.replace("|", r"\|"))  # a bare | would split the cell
-    cells = pd.concat([keys, _cells(table, "**{}**", digits, ci_digits)], axis=1)
-    align = ["---"] * len(table.keys.columns) + [":---:"] * len(table.columns)
-    lines = [names, align, *cells.itertuples(index=False, name=None)]
-    return "\n".join("| " + " | ".join(str(v) for v in line) + " |" for line in lines) + "\n"
+    cells = pd.concat([_markdown_keys(table.keys), _cells(table, "**{}**", digits, ci_digits)], axis=1)
+    return _markdown_lines(names, len(table.keys.columns), cells.itertuples(index=False, name=None))
 
 
 _LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
@@ -186,7 +195,6 @@ def write_table(
 # --- the measures that rank runs below full success ------------------------------------
 
 MEASURES = {"progress": "progress", "grasp": "grasp", "distance": "final distance"}
-Z95 = 1.96
 
 
 def _pooled_mean(group: pd.DataFrame, name: str) -> tuple[float, float, float]:
@@ -228,16 +236,16 @@ def measures_table(long: pd.DataFrame, row_keys: Sequence[str]) -> pd.DataFrame:
 def measures_markdown(table: pd.DataFrame, row_keys: Sequence[str], digits: int = 3, ci_digits: int = 2) -> str:
     """The measures table as Markdown, ``0.367 [0.34, 0.40]`` per cell, ``–`` where a row has none."""
     row_keys = list(row_keys)
-    lines = [[*row_keys, *MEASURES.values()], ["---"] * len(row_keys) + [":---:"] * len(MEASURES)]
-    keys = table[row_keys].astype(str).map(lambda v: v.replace("|", r"\|"))  # per column: ints stay ints
+    keys = _markdown_keys(table[row_keys])
+    rows = []
     for i in table.index:
         cells = keys.loc[i].tolist()
         for m in MEASURES:
             r = table.at[i, m]
             cells.append(MISSING if np.isnan(r) else
                          f"{r:.{digits}f} [{table.at[i, f'{m}_low']:.{ci_digits}f}, {table.at[i, f'{m}_high']:.{ci_digits}f}]")
-        lines.append(cells)
-    return "\n".join("| " + " | ".join(str(v) for v in line) + " |" for line in lines) + "\n"
+        rows.append(cells)
+    return _markdown_lines([*row_keys, *MEASURES.values()], len(row_keys), rows)
 
 
 def write_measures(long: pd.DataFrame, row_keys: Sequence[str], out_dir: str | Path, stem: str) -> tuple[Path, Path]:
