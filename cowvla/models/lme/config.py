@@ -57,6 +57,9 @@ class LMEConfig:
             (d_z, f, w) / (d_z, f, h) feature: ``sum`` broadcasts them along height / width and
             adds them (VidTwin); ``product`` multiplies them, an outer product per channel and
             frame, so a cell is driven only where its column's and its row's features both are.
+        motion_source: what the motion branch averages: ``latent``, the encoder's latent z of
+            every frame (VidTwin); ``delta``, z of every frame minus z of the clip's first frame,
+            so z_m holds only what changed over the clip and no still content of the scene.
         still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
             first frame held still (the motion still reads the moving clip), so the decoder must
             draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
@@ -90,6 +93,7 @@ class LMEConfig:
     motion_down_blocks: int = 1
     motion_latent_channels: int = 8
     motion_fusion: str = "sum"
+    motion_source: str = "latent"
     still_structure_prob: float = 0.0
     sample_posterior: bool = False
     logvar_min: float = -30.0
@@ -123,6 +127,8 @@ class LMEConfig:
             )
         if self.motion_fusion not in ("sum", "product"):
             raise ValueError(f"motion_fusion={self.motion_fusion!r} must be 'sum' or 'product'")
+        if self.motion_source not in ("latent", "delta"):
+            raise ValueError(f"motion_source={self.motion_source!r} must be 'latent' or 'delta'")
         if not 0.0 <= self.still_structure_prob <= 1.0:
             raise ValueError(f"still_structure_prob={self.still_structure_prob} must lie in [0, 1]")
         if self.logvar_min >= self.logvar_max:
