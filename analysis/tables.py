@@ -259,6 +259,63 @@ def write_measures(long: pd.DataFrame, row_keys: Sequence[str], out_dir: str | P
     return csv, md
 
 
+# --- the spread between seeds ----------------------------------------------------------
+
+def seed_spread_table(long: pd.DataFrame, row_keys: Sequence[str]) -> pd.DataFrame:
+    """Per row run under two or more seeds: each seed's average success (episodes pooled over
+    its suites), and the mean, sample standard deviation and range of those averages.
+
+    The pooled interval of `success_table` counts every episode as independent, so it says how
+    well the episodes pin down *these* runs; the spread says how far a rerun with another seed
+    lands. Columns: the row keys, ``seeds`` (as ``0,1,2``), ``rates`` (same order), ``episodes``
+    (per seed, same order), ``mean``, ``std``, ``min``, ``max``; rows with one seed are left out."""
+    row_keys = list(row_keys)
+    if "seed" in row_keys:
+        raise ValueError("seed is a row key: each row has one seed, there is no spread to take")
+    per_seed = long.groupby([*row_keys, "seed"], sort=False, dropna=False)[["successes", "n"]].sum().reset_index()
+    records = []
+    for key, group in per_seed.groupby(row_keys, sort=False, dropna=False):
+        if len(group) < 2:
+            continue
+        group = group.sort_values("seed")
+        rates = (group["successes"] / group["n"]).to_numpy(float)
+        record = dict(zip(row_keys, key if isinstance(key, tuple) else (key,)))
+        record.update(seeds=",".join(str(v) for v in group["seed"]), rates=",".join(f"{r:.4f}" for r in rates),
+                      episodes=",".join(str(int(v)) for v in group["n"]), mean=float(rates.mean()),
+                      std=float(rates.std(ddof=1)), min=float(rates.min()), max=float(rates.max()))
+        records.append(record)
+    return pd.DataFrame(records, columns=[*row_keys, "seeds", "rates", "episodes", "mean", "std", "min", "max"])
+
+
+def seed_spread_markdown(table: pd.DataFrame, row_keys: Sequence[str], digits: int = 3) -> str:
+    """The spread table as Markdown: ``seed: rate (episodes)`` per seed, then mean ± std and range."""
+    row_keys = list(row_keys)
+    keys = _markdown_keys(table[row_keys])
+    rows = []
+    for i in table.index:
+        seeds = zip(table.at[i, "seeds"].split(","), table.at[i, "rates"].split(","), table.at[i, "episodes"].split(","))
+        per_seed = ", ".join(f"{s}: {float(r):.{digits}f} ({n})" for s, r, n in seeds)
+        rows.append([*keys.loc[i].tolist(), per_seed, f"{table.at[i, 'mean']:.{digits}f} ± {table.at[i, 'std']:.{digits}f}",
+                     f"{table.at[i, 'min']:.{digits}f} – {table.at[i, 'max']:.{digits}f}"])
+    return _markdown_lines([*row_keys, "seed: success (episodes)", "mean ± std over seeds", "range"], len(row_keys), rows)
+
+
+def write_seed_spread(long: pd.DataFrame, row_keys: Sequence[str], out_dir: str | Path, stem: str) -> tuple[Path, Path] | None:
+    """Write ``<stem>_seeds.csv`` and ``<stem>_seeds.md`` when some row ran under two or more
+    seeds; return their paths, or None when no row did (and write nothing)."""
+    if "seed" in row_keys:
+        return None
+    table = seed_spread_table(long, row_keys)
+    if table.empty:
+        return None
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    csv, md = out / f"{stem}_seeds.csv", out / f"{stem}_seeds.md"
+    table.to_csv(csv, index=False)
+    md.write_text(seed_spread_markdown(table, row_keys))
+    return csv, md
+
+
 # --- cowvla analyze ----------------------------------------------------------------------
 
 DESCRIPTION = 'paper-shaped success table of a sweep, CSV/Markdown/LaTeX (Tables 3-6)'
@@ -274,5 +331,6 @@ def run(cfg: DictConfig, results: SweepResults, out: Path) -> Written:
     table = success_table(results.long, row_keys=results.rows)
     files = write_table(table, out, results.name)
     measures = write_measures(results.long, results.rows, out, results.name)
+    spread = write_seed_spread(results.long, results.rows, out, results.name) or ()
     metrics = {"rows": len(table.keys), "best_average": float(table.rate["Average"].max())}
-    return Written([files.csv, files.md, files.tex, *measures], metrics)
+    return Written([files.csv, files.md, files.tex, *measures, *spread], metrics)

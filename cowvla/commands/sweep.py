@@ -171,7 +171,7 @@ def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher:
 
 
 def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
-    from analysis.tables import success_table, write_measures, write_table
+    from analysis.tables import success_table, write_measures, write_seed_spread, write_table
 
     long = results_table(name, spec, overrides)
     if long.empty:
@@ -182,9 +182,12 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
     table = success_table(long, row_keys=list(spec.rows))
     files = write_table(table, out, name)
     measures_csv, measures_md = write_measures(long, list(spec.rows), out, name)
+    spread = write_seed_spread(long, list(spec.rows), out, name) or ()
     print(files.md.read_text())
     print(measures_md.read_text())
-    print(f"tables: {files.csv} {files.md} {files.tex} {measures_csv} {measures_md}")
+    if spread:
+        print(spread[1].read_text())
+    print("tables:", *(str(f) for f in (files.csv, files.md, files.tex, measures_csv, measures_md, *spread)))
     if "plot" in spec:
         from analysis.data_efficiency import plot_data_efficiency
 

@@ -88,9 +88,10 @@ def run_configs(name: str, spec: DictConfig, overrides: list[str]) -> list[tuple
 
 def results_table(name: str, spec: DictConfig, overrides: list[str]) -> pd.DataFrame:
     """Long results of every finished run of a points/grid sweep: one record per run and suite
-    with the row keys, ``suite``, ``successes`` and ``n``, and the measures that rank runs below
-    full success: ``progress`` and ``distance`` (mean, ``_low``, ``_high`` of its interval, ``_n``
-    episodes; NaN where the suite has none) and ``grasp_successes`` / ``grasp_n``."""
+    with the row keys, the run's ``seed``, ``suite``, ``successes`` and ``n``, and the measures
+    that rank runs below full success: ``progress`` and ``distance`` (mean, ``_low``, ``_high``
+    of its interval, ``_n`` episodes; NaN where the suite has none) and ``grasp_successes`` /
+    ``grasp_n``."""
     rows = list(spec.get("rows", []))
     records = []
     for point, cfg in run_configs(name, spec, overrides):
@@ -100,7 +101,7 @@ def results_table(name: str, spec: DictConfig, overrides: list[str]) -> pd.DataF
         summary = json.loads((artifact.path / "summary.json").read_text())
         keys = {k: OmegaConf.select(cfg, k) for k in rows}
         for suite, r in summary["suites"].items():
-            records.append({**keys, "suite": suite, "successes": r["successes"], "n": r["n"],
+            records.append({**keys, "seed": cfg.seed, "suite": suite, "successes": r["successes"], "n": r["n"],
                             **_mean_columns("progress", r.get("progress")),
                             **_mean_columns("distance", r.get("final_distance")),
                             "grasp_successes": r.get("grasp", {}).get("successes", 0),

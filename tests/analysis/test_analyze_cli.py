@@ -270,6 +270,25 @@ def test_sensitivity_and_tables_read_the_sweeps_finished_runs(tmp_path):
     table = pd.read_csv(tmp_path / "analysis" / "tables" / "n_la_grid.csv")
     assert len(table) == len(set(cross)) and {"spatial", "goal", "Average"} <= set(table.columns)
     assert (tmp_path / "analysis" / "tables" / "n_la_grid.tex").read_text().startswith(r"\begin{tabular}")
+    assert not (tmp_path / "analysis" / "tables" / "n_la_grid_seeds.md").exists()  # one seed a row: no spread
+
+
+def test_tables_of_a_seeded_sweep_pool_the_seeds_and_write_their_spread(tmp_path):
+    overrides = [f"paths.root={tmp_path}", "tracker=none", "preset=smoke"]
+    for point, cfg in run_configs("seed_spread", load_sweep("seed_spread"), overrides):
+        if cfg.ablation == "wo_la" and cfg.seed == 2:
+            continue  # a run not finished yet: its row pools the seeds it has
+        successes = {"wo_la": 2, "motion_cot": 4}[cfg.ablation] + cfg.seed
+        suites = {s: {"successes": successes, "n": 10} for s in ("spatial", "goal")}
+        _artifact(tmp_path, "eval", plan_keys(cfg)["eval"], {}, {}, {"summary.json": {"suites": suites}})
+    assert analyze_command(["tables", "analysis.sweep=seed_spread", *overrides]) == 0
+    out = tmp_path / "analysis" / "tables"
+    pooled = pd.read_csv(out / "seed_spread.csv").set_index("ablation")
+    assert pooled.loc["motion_cot", "Average"] == pytest.approx((4 + 5 + 6) / 30)
+    spread = pd.read_csv(out / "seed_spread_seeds.csv").set_index("ablation")
+    assert spread.loc["motion_cot", "seeds"] == "0,1,2" and spread.loc["wo_la", "seeds"] == "0,1"
+    assert spread.loc["motion_cot", "std"] == pytest.approx(0.1)
+    assert "| motion_cot | 0: 0.400 (20), 1: 0.500 (20), 2: 0.600 (20) |" in (out / "seed_spread_seeds.md").read_text()
 
 
 # --- slow tier: one real smoke chain ------------------------------------------------------------

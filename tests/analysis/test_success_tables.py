@@ -122,3 +122,35 @@ def test_measures_pool_suites_by_episodes_and_grasps_by_counts(tmp_path):
     assert pd.read_csv(csv).columns[0] == "variant"
     numeric = measures_long().assign(variant=[2, 2, 5])  # integer keys print as integers
     assert measures_markdown(measures_table(numeric, ["variant"]), ["variant"]).splitlines()[3].startswith("| 5 | 0.020")
+
+
+def test_seed_spread_takes_each_seeds_pooled_rate_and_skips_single_seed_rows(tmp_path):
+    from analysis.tables import seed_spread_markdown, seed_spread_table, write_seed_spread
+
+    long = pd.DataFrame(
+        [
+            ("motion", 0, "spatial", 30, 100), ("motion", 0, "object", 50, 100),  # seed 0: 80/200 = 0.40
+            ("motion", 2, "spatial", 20, 100), ("motion", 2, "object", 40, 100),  # seed 2: 0.30
+            ("motion", 1, "spatial", 10, 50), ("motion", 1, "object", 15, 50),    # seed 1: 0.25, fewer episodes
+            ("wo_la", 0, "spatial", 5, 100), ("wo_la", 0, "object", 7, 100),     # one seed: no spread
+        ],
+        columns=["variant", "seed", "suite", "successes", "n"],
+    )
+    table = seed_spread_table(long, ["variant"])
+    assert table["variant"].tolist() == ["motion"]
+    row = table.iloc[0]
+    assert (row["seeds"], row["episodes"]) == ("0,1,2", "200,100,200")  # sorted by seed
+    assert [float(r) for r in row["rates"].split(",")] == pytest.approx([0.40, 0.25, 0.30])
+    assert row["mean"] == pytest.approx(0.95 / 3)
+    assert row["std"] == pytest.approx(pd.Series([0.40, 0.25, 0.30]).std(ddof=1))
+    assert (row["min"], row["max"]) == pytest.approx((0.25, 0.40))
+    md = seed_spread_markdown(table, ["variant"]).splitlines()
+    assert md[0] == "| variant | seed: success (episodes) | mean ± std over seeds | range |"
+    assert md[2] == "| motion | 0: 0.400 (200), 1: 0.250 (100), 2: 0.300 (200) | 0.317 ± 0.076 | 0.250 – 0.400 |"
+    csv, written = write_seed_spread(long, ["variant"], tmp_path, "t")
+    assert written.read_text().splitlines() == md and pd.read_csv(csv)["mean"].tolist() == pytest.approx([0.95 / 3])
+    # nothing to spread: no file at all, rather than an empty table
+    assert write_seed_spread(long[long["seed"] == 0], ["variant"], tmp_path / "none", "t") is None
+    assert not (tmp_path / "none").exists()
+    with pytest.raises(ValueError, match="seed is a row key"):
+        seed_spread_table(long, ["variant", "seed"])

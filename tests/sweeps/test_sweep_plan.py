@@ -104,3 +104,14 @@ def test_dashboard_bad_input_is_one_user_error(tmp_path, args, expected):
     with pytest.raises(UserError, match=re.escape(expected.format(root=tmp_path))):
         sweep_command([*args, f"paths.root={tmp_path}"])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_seed_spread_reruns_every_trained_stage_on_the_same_data():
+    runs = run_configs("seed_spread", load_sweep("seed_spread"), [])
+    assert {(cfg.ablation, cfg.seed) for _, cfg in runs} == {(a, s) for a in ("wo_la", "motion_cot") for s in (0, 1, 2)}
+    motion = [plan_keys(cfg) for _, cfg in runs if cfg.ablation == "motion_cot"]
+    assert len({k["data"] for k in motion}) == 1  # the same demos and video for every seed
+    for stage in ("vq", "lme", "pretrain", "finetune", "eval"):
+        assert len({k[stage] for k in motion}) == 3, stage
+    # seed 0 is the main job itself: the sweep reuses `cowvla train +ablation=motion_cot`
+    assert plan_keys(compose(["+ablation=motion_cot"]))["eval"] in {k["eval"] for k in motion}
