@@ -1,6 +1,6 @@
 # @package _global_
 # Default laptop size: the paper's structure and values (f=16, N=2, l_a=10, lambdas) at
-# 64x64 pixels with tiny models; the main job trains in about an hour and a half of one core.
+# 64x64 pixels with tiny models; the main job trains in about two and a half hours of one core.
 defaults:
   - override /benchmark: tabletop_cpu
 preset: cpu
@@ -15,12 +15,12 @@ finetune:
   # trains with, drawn afresh on every pass over the windows; chosen on the validation seeds
   # (docs/results.md).
   image_shift: 2
-  # Every window start (the default takes every 5th) and 128,000 samples: at 48,000 the decoder
-  # stays at the floor with either lever; at 128,000 with both it learns on the validation seeds
-  # (docs/results.md).
+  # Every window start (the default takes every 5th) and 256,000 samples: at 48,000 the decoder
+  # stays at the floor with either lever; on the validation seeds the main job scores 0.27 at
+  # 128,000 and 0.53 at 256,000 (docs/results.md).
   window_stride: 1
   curve_every: 1000
-  optim: {steps: 4000}
+  optim: {steps: 8000}
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
   # Narrow full-resolution levels: they dominate CPU time.
