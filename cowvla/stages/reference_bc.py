@@ -80,7 +80,7 @@ def _fit(ctx: StageContext, out: Path, model: torch.nn.Module, inputs, text_ids,
                    device=ctx.device, desc=desc, cpu_bf16=ctx.cfg.perf.cpu_bf16)
     model.save_pretrained(out / MODEL_DIR)
     return {"samples": len(targets), "steps": result.steps, "samples_seen": result.steps * optim.batch_size,
-            "train_seconds": result.seconds,
+            "train_seconds": result.total_seconds,
             "samples_per_s": result.samples_per_s, "parameters": sum(p.numel() for p in model.parameters()),
             **{f"final/{k}": v for k, v in result.final_metrics.items()}}
 

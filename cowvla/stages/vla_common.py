@@ -133,7 +133,7 @@ def training_metrics(sequences: list[Sequence], model: VLADecoder, result, batch
         "tokens_per_s": result.tokens_per_s,
         "samples_per_s": result.samples_per_s,
         "peak_memory_gb": result.peak_memory_gb,
-        "train_seconds": result.seconds,
+        "train_seconds": result.total_seconds,
         **{f"final/{k}": v for k, v in result.final_metrics.items()},
     }
 

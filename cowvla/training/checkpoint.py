@@ -1,4 +1,5 @@
-"""Atomic, resumable training checkpoints (model, optimizers, scheduler, RNG, step), without pickle.
+"""Atomic, resumable training checkpoints (model, optimizers, scheduler, RNG, step, training
+seconds so far), without pickle.
 
 One safetensors file: every tensor (weights, optimizer moments, RNG states) as a named tensor,
 and everything else (step, learning rates, betas, Python's RNG state) as JSON in the file's
@@ -64,10 +65,12 @@ def _decode(value: Any, tensors: dict[str, torch.Tensor]) -> Any:
     return {k: _decode(v, tensors) for k, v in value["__dict__"]}
 
 
-def training_state(step: int, modules: dict, optimizers: dict, schedulers: dict) -> dict:
-    """What a checkpoint holds. Every rank calls it when the model is sharded: gathering is collective."""
+def training_state(step: int, modules: dict, optimizers: dict, schedulers: dict, seconds: float = 0.0) -> dict:
+    """What a checkpoint holds; ``seconds``: wall time spent training up to ``step``, over every
+    process that trained it. Every rank calls it when the model is sharded: gathering is collective."""
     return {
         "step": step,
+        "seconds": seconds,
         "modules": {k: m.state_dict() for k, m in modules.items()},
         "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
         "schedulers": {k: s.state_dict() for k, s in schedulers.items()},
@@ -75,8 +78,9 @@ def training_state(step: int, modules: dict, optimizers: dict, schedulers: dict)
     }
 
 
-def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, schedulers: dict) -> None:
-    write_checkpoint(path, training_state(step, modules, optimizers, schedulers))
+def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, schedulers: dict,
+                    seconds: float = 0.0) -> None:
+    write_checkpoint(path, training_state(step, modules, optimizers, schedulers, seconds))
 
 
 def write_checkpoint(path: Path, state: dict) -> None:
@@ -87,7 +91,7 @@ def write_checkpoint(path: Path, state: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        save_file(tensors, tmp, metadata={STATE_KEY: header, "step": str(step)})
+        save_file(tensors, tmp, metadata={STATE_KEY: header, "step": str(step), "seconds": repr(float(state["seconds"]))})
     except (SafetensorError, OSError) as exc:  # disk full, quota, file-size limit
         tmp.unlink(missing_ok=True)
         raise StorageError(f"{path}: writing the step-{step} checkpoint failed ({str(exc).splitlines()[0]}); "
@@ -113,6 +117,12 @@ def _metadata(path: Path) -> dict[str, str]:
 def checkpoint_step(path: Path) -> int:
     """The step a checkpoint was taken at, read from its header alone."""
     return int(_metadata(path)["step"])
+
+
+def checkpoint_seconds(path: Path) -> float:
+    """The training seconds a checkpoint's step took, read from its header alone (0 for a
+    checkpoint written before the header carried them)."""
+    return float(_metadata(path).get("seconds", 0.0))
 
 
 def load_checkpoint(path: Path, modules: dict, optimizers: dict, schedulers: dict) -> int:

@@ -34,7 +34,7 @@ from tqdm import tqdm
 from cowvla.errors import NonFiniteLossError
 from cowvla.training import sharding
 from cowvla.training.batches import BatchOrder, Draw
-from cowvla.training.checkpoint import CHECKPOINT_NAME, load_checkpoint, training_state, write_checkpoint
+from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_seconds, load_checkpoint, training_state, write_checkpoint
 from cowvla.training.distributed import SINGLE, World, mean
 from cowvla.training.seed import seed_everything
 
@@ -58,7 +58,8 @@ class TrainResult:
     samples_per_s: float
     tokens_per_s: float
     peak_memory_gb: float
-    seconds: float
+    seconds: float  # wall time of this call; samples_per_s and tokens_per_s are over it
+    total_seconds: float  # wall time of every step to optim.steps, the runs resumed from included
     step_seconds: list[float]  # wall time of each step run here, batch making included
 
 
@@ -149,6 +150,7 @@ def train(
     order = BatchOrder(dataset_size, optim.batch_size, seed, world.rank, world.size)
     ckpt = work_dir / "checkpoints" / CHECKPOINT_NAME
     start = load_checkpoint(ckpt, modules, optimizers, schedulers) if ckpt.is_file() else 0
+    earlier_seconds = checkpoint_seconds(ckpt) if start else 0.0  # steps after it were lost and are redone
     if start and world.main:
         print(f"[{desc}] resuming from checkpoint at step {start}", file=sys.stderr)
     autocast = training_autocast(device, cpu_bf16)
@@ -186,7 +188,8 @@ def train(
                 tracker.log({**metrics, "loss": loss, "lr": scheduler.get_last_lr()[0], "samples_per_s": samples / elapsed,
                              "tokens_per_s": tokens / elapsed, "peak_memory_gb": peak_memory_gb(device)}, step=done)
         if done % optim.ckpt_every == 0 and done < optim.steps and (world.main or sharded):
-            state = training_state(done, modules, optimizers, schedulers)  # sharded: every rank gathers
+            state = training_state(done, modules, optimizers, schedulers,  # sharded: every rank gathers
+                                   seconds=earlier_seconds + time.perf_counter() - began)
             if world.main:
                 write_checkpoint(ckpt, state)
                 if on_checkpoint is not None:
@@ -203,6 +206,7 @@ def train(
         tokens_per_s=tokens / elapsed,
         peak_memory_gb=peak_memory_gb(device),
         seconds=elapsed,
+        total_seconds=earlier_seconds + elapsed,
         step_seconds=step_seconds,
     )
 

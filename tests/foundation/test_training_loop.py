@@ -13,7 +13,7 @@ from safetensors.torch import load_file
 
 from cowvla.errors import NonFiniteLossError, StorageError
 from cowvla.training.batches import BatchOrder
-from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step, save_checkpoint
+from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_seconds, checkpoint_step, save_checkpoint
 from cowvla.training.loop import train
 
 
@@ -111,10 +111,14 @@ def test_resume_matches_uninterrupted_run(tmp_path: Path):
     with pytest.raises(_Killed):
         train(interrupted, _make_batch, 64, _optim(), tmp_path / "resumed", _Tracker(), seed=1,
               on_checkpoint=kill_after_checkpoint)
+    before = checkpoint_seconds(tmp_path / "resumed" / "checkpoints" / CHECKPOINT_NAME)
+    assert before > 0
     torch.manual_seed(123)  # a fresh process would start from other weights: resume must not care
     resumed = _Regression()
     result = train(resumed, _make_batch, 64, _optim(), tmp_path / "resumed", _Tracker(), seed=1)
     assert result.resumed_from == 10
+    # the budget a resumed run reports is every step's, not only this call's
+    assert result.total_seconds == pytest.approx(before + result.seconds)
     for p, q in zip(full.parameters(), resumed.parameters()):
         assert torch.equal(p, q)
 
