@@ -88,8 +88,8 @@ model:
     num_res_blocks: 1
     temporal_downsample: [false, true, true]
     sample_posterior: true
-  # A 64-wide PatchGAN on every frame makes a CPU step ~4x dearer and helps only late: off on CPU.
-  # In their place the L1 term of the LME and of the Wan baseline weights the pixels that change
+  # No perceptual term (it needs local VGG16/LPIPS weights) and no PatchGAN: a 64-wide one makes a
+  # CPU step ~4x dearer, and a 16-wide one from mid-stage lowered the arm share. In their place the L1 term of the LME and of the Wan baseline weights the pixels that change
   # over the clip (motion_weight, not in the paper); without it the LME's decoder blurs the small
   # moving arm away (docs/results.md).
   vae_loss: {rec_loss: l1, perceptual_weight: 0.0, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.0,
