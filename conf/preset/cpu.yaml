@@ -89,9 +89,10 @@ model:
     temporal_downsample: [false, true, true]
     sample_posterior: true
   # No perceptual term (it needs local VGG16/LPIPS weights) and no PatchGAN: a 64-wide one makes a
-  # CPU step ~4x dearer, and a 16-wide one from mid-stage changed no measure in 1,000 steps. In their place the L1 term of the LME and of the Wan baseline weights the pixels that change
-  # over the clip (motion_weight, not in the paper); without it the LME's decoder blurs the small
-  # moving arm away (docs/results.md).
+  # CPU step ~4x dearer, and a 16-wide one from mid-stage changed no measure in 1,000 steps. In
+  # their place the L1 term of the LME and of the Wan baseline weights the pixels that change over
+  # the clip (motion_weight, not in the paper); without it the LME's decoder blurs the small moving
+  # arm away (docs/results.md).
   vae_loss: {rec_loss: l1, perceptual_weight: 0.0, lpips_vgg_path: null, lpips_lin_path: null, gan_weight: 0.0,
     disc_start: 0, disc_layers: 3, disc_channels: 64, adaptive_weight_max: 10000.0, adaptive_weight_eps: 0.0001,
     kl_weight: 1.0e-06, motion_weight: 4.0}
