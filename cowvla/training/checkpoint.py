@@ -78,9 +78,8 @@ def training_state(step: int, modules: dict, optimizers: dict, schedulers: dict,
     }
 
 
-def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, schedulers: dict,
-                    seconds: float = 0.0) -> None:
-    write_checkpoint(path, training_state(step, modules, optimizers, schedulers, seconds))
+def save_checkpoint(path: Path, step: int, modules: dict, optimizers: dict, schedulers: dict) -> None:
+    write_checkpoint(path, training_state(step, modules, optimizers, schedulers))
 
 
 def write_checkpoint(path: Path, state: dict) -> None:

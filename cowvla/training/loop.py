@@ -34,7 +34,8 @@ from tqdm import tqdm
 from cowvla.errors import NonFiniteLossError
 from cowvla.training import sharding
 from cowvla.training.batches import BatchOrder, Draw
-from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_seconds, load_checkpoint, training_state, write_checkpoint
+from cowvla.training.checkpoint import (CHECKPOINT_NAME, checkpoint_seconds, load_checkpoint, training_state,
+                                        write_checkpoint)
 from cowvla.training.distributed import SINGLE, World, mean
 from cowvla.training.seed import seed_everything
 
