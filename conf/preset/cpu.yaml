@@ -1,6 +1,6 @@
 # @package _global_
 # Default laptop size: the paper's structure and values (f=16, N=2, l_a=10, lambdas) at
-# 64x64 pixels with tiny models; the main job trains in about three hours of one loaded core.
+# 64x64 pixels with tiny models; the main job trains in about 70 minutes on two idle cores.
 defaults:
   - override /benchmark: tabletop_cpu
 preset: cpu
