@@ -1,6 +1,6 @@
 # @package _global_
 # Default laptop size: the paper's structure and values (f=16, N=2, l_a=10, lambdas) at
-# 64x64 pixels with tiny models; the main job trains in about 70 minutes on two idle cores.
+# 64x64 pixels with tiny models; the main job should train in about 51 minutes on two idle cores.
 defaults:
   - override /benchmark: tabletop_cpu
 preset: cpu
@@ -15,12 +15,13 @@ finetune:
   # trains with, drawn afresh on every pass over the windows; chosen on the validation seeds
   # (docs/results.md).
   image_shift: 2
-  # Every window start (the default takes every 5th) and 256,000 samples: at 48,000 the decoder
-  # stays at the floor with either lever; on the validation seeds the main job scores 0.27 at
-  # 128,000 and 0.53 at 256,000 (docs/results.md).
+  # Every window start (the default takes every 5th), and 10,000 steps of 16 = 160,000 samples:
+  # smaller batches teach more per sample. On the validation seeds the main job scores 0.27 with
+  # 4,000 x 32, 0.43 with 8,000 x 16, 0.51 with 16,000 x 8 (128,000 samples each), 0.53 with
+  # 8,000 x 32 and 0.59 with 10,000 x 16 (docs/results.md). The paper: 8,000 x 128.
   window_stride: 1
   curve_every: 1000
-  optim: {steps: 8000}
+  optim: {steps: 10000, batch_size: 16}
 # --- model sizes: the one place they live; each family's config dataclass checks them ---
 model:
   # Narrow full-resolution levels: they dominate CPU time.
