@@ -1,5 +1,5 @@
-"""The displacement probe: near 1 on a linear signal, near 0 on noise, episodes kept apart, and
-the still-frame reference blind to motion."""
+"""The displacement probe: near 1 on a linear signal, near 0 on noise, episodes kept apart, the
+still-frame reference blind to motion, and the residual probes blind to what the scene predicts."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from cowvla.metrics.motion_probe import demo_clip_starts, motion_probes, probe_r2
+from cowvla.metrics.motion_probe import demo_clip_starts, motion_probes, probe_r2, unpredicted_part
 from cowvla.models.lme import LatentMotionExtractor
 from tests.presets import lme_config
 
@@ -18,6 +18,18 @@ def test_probe_reads_a_linear_signal_and_not_noise():
     signal = np.concatenate([targets @ rng.normal(size=(2, 32)), rng.normal(size=(400, 32))], axis=1)
     assert probe_r2(signal + 0.05 * rng.normal(size=signal.shape), targets) > 0.95
     assert probe_r2(rng.normal(size=(400, 64)), targets) < 0.1
+
+
+def test_the_unpredicted_part_keeps_only_what_the_conditions_cannot_say():
+    # The target is a linear function of the scene plus a part only the motion knows: after the
+    # scene's prediction is taken out, the scene reads nothing of it and the motion reads it all.
+    rng = np.random.default_rng(0)
+    scene, motion_only = rng.normal(size=(400, 8)), rng.normal(size=(400, 2))
+    targets = scene @ rng.normal(size=(8, 2)) + motion_only
+    rest = unpredicted_part(scene, targets)
+    assert probe_r2(scene, targets) > 0.5
+    assert probe_r2(scene, rest) < 0.05
+    assert probe_r2(np.concatenate([motion_only, rng.normal(size=(400, 8))], axis=1), rest) > 0.9
 
 
 def test_probe_needs_enough_rows():
@@ -69,6 +81,7 @@ def test_still_first_frame_probe_cannot_see_the_motion():
     extractor = LatentMotionExtractor(lme_config("smoke")).eval()
     demos = _SameStartDemos(size=extractor.config.image_size)
     metrics = motion_probes(extractor, demos, np.arange(extractor.config.num_frames), n_clips=12)
-    assert set(metrics) == {"probe_zm_r2", "probe_zs_r2", "probe_zs_still_r2", "probe_clips"}
+    assert set(metrics) == {"probe_zm_r2", "probe_zs_r2", "probe_zs_still_r2", "probe_zm_residual_r2",
+                            "probe_zs_residual_r2", "probe_clips"}
     assert metrics["probe_clips"] == 12
     assert metrics["probe_zs_still_r2"] <= 0.0
