@@ -39,6 +39,8 @@ def test_motion_latent_moves_the_arm_and_carries_its_displacement(tmp_path):
     assert metrics["probe_zm_r2"] >= PROBE_ZM, metrics
     # z_s holds no more of the motion than the scene at the clip's start does.
     assert metrics["probe_zs_r2"] <= metrics["probe_zs_still_r2"] + 0.05, metrics
+    # Of the motion the scene does not predict, z_m carries more than z_s (0.57-0.63 vs 0.12-0.25 at 1,000 steps).
+    assert metrics["probe_zm_residual_r2"] > metrics["probe_zs_residual_r2"], metrics
     assert metrics["holdout_motion_effect"] > metrics["holdout_structure_effect"], metrics  # the swaps inverted
 
     result = run_cli("analyze", "cross-recon", *overrides, timeout=600)
