@@ -7,7 +7,8 @@ displacement over a clip from z_m much better than from z_s.
 
 Slow tier: ``STEPS`` training steps instead of the preset's 1,000, so the thresholds are this
 budget's own. One training at this budget (559 s on one loaded thread) measured z_m R² 0.87,
-z_s R² 0.27 against 0.43 for z_s of the clip's first frame held still, an arm share of 0.34
+z_s R² 0.27 against 0.43 for z_s of the clip's first frame held still (0.51 and 0.04 on the
+displacement that frame does not predict), an arm share of 0.34
 against 0.18 shifted (16 of 16 demos above it), and a motion-swap share of 0.36 against 0.19.
 Issue 21's targets (arm share ≥ 0.5, z_s ≤ 0.2) are not reached; docs/results.md, "The latent
 motion extractor", says why z_s cannot go far below the still-frame reference here and where
@@ -39,7 +40,7 @@ def test_motion_latent_moves_the_arm_and_carries_its_displacement(tmp_path):
     assert metrics["probe_zm_r2"] >= PROBE_ZM, metrics
     # z_s holds no more of the motion than the scene at the clip's start does.
     assert metrics["probe_zs_r2"] <= metrics["probe_zs_still_r2"] + 0.05, metrics
-    # Of the motion the scene does not predict, z_m carries more than z_s (0.57-0.63 vs 0.12-0.25 at 1,000 steps).
+    # Of the motion the scene does not predict, z_m carries more than z_s.
     assert metrics["probe_zm_residual_r2"] > metrics["probe_zs_residual_r2"], metrics
     assert metrics["holdout_motion_effect"] > metrics["holdout_structure_effect"], metrics  # the swaps inverted
 
