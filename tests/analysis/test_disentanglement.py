@@ -8,8 +8,8 @@ displacement over a clip from z_m much better than from z_s.
 Slow tier: ``STEPS`` training steps instead of the preset's 1,000, so the thresholds are this
 budget's own. One training at this budget (559 s on one loaded thread) measured z_m R² 0.87,
 z_s R² 0.27 against 0.43 for z_s of the clip's first frame held still (0.51 and 0.04 on the
-displacement that frame does not predict), an arm share of 0.34
-against 0.18 shifted (16 of 16 demos above it), and a motion-swap share of 0.36 against 0.19.
+displacement that frame does not predict), an arm share of 0.34 against 0.18 shifted (16 of
+16 demos above it), and a motion-swap share of 0.36 against 0.19.
 Issue 21's targets (arm share ≥ 0.5, z_s ≤ 0.2) are not reached; docs/results.md, "The latent
 motion extractor", says why z_s cannot go far below the still-frame reference here and where
 the rest of the change falls.
