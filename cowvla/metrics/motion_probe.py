@@ -34,6 +34,11 @@ MIN_CLIPS = 8  # fewer leave too few rows to fit and score a probe
 RESIDUAL_FOLDS = 4
 
 
+def _ridge_probe():
+    """Standardised features into a ridge regression whose penalty leave-one-out picks."""
+    return make_pipeline(StandardScaler(), RidgeCV(alphas=ALPHAS))
+
+
 def probe_r2(features: np.ndarray, targets: np.ndarray, test_fraction: float = 0.25, seed: int = 0) -> float:
     """Held-out R² (averaged over target columns) of a ridge probe ``features (N, D) → targets (N, K)``.
 
@@ -46,7 +51,7 @@ def probe_r2(features: np.ndarray, targets: np.ndarray, test_fraction: float = 0
     order = np.random.default_rng(seed).permutation(n)
     n_test = max(2, int(round(n * test_fraction)))
     test, train = order[:n_test], order[n_test:]
-    probe = make_pipeline(StandardScaler(), RidgeCV(alphas=ALPHAS)).fit(features[train], targets[train])
+    probe = _ridge_probe().fit(features[train], targets[train])
     return float(r2_score(targets[test], probe.predict(features[test])))
 
 
@@ -54,9 +59,8 @@ def unpredicted_part(conditions: np.ndarray, targets: np.ndarray, seed: int = 0)
     """``targets (N, K)`` less their out-of-fold ridge prediction from ``conditions (N, D)``: what
     of each row's target ``conditions`` cannot linearly predict. Out of fold, so a row's own target
     never shapes its prediction."""
-    probe = make_pipeline(StandardScaler(), RidgeCV(alphas=ALPHAS))
     folds = KFold(RESIDUAL_FOLDS, shuffle=True, random_state=seed)
-    return targets - cross_val_predict(probe, conditions, targets, cv=folds)
+    return targets - cross_val_predict(_ridge_probe(), conditions, targets, cv=folds)
 
 
 def demo_clip_starts(demos: LeRobotDataset, span: int, n: int, seed: int = 0) -> np.ndarray:
