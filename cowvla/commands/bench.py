@@ -7,6 +7,8 @@
 - ``paper``: the ``paper`` preset's decoder parameter count and sequence lengths (no training).
 - ``train``: every variant's VLA training step: time, throughput, memory, MFU, overhead
   (`cowvla.commands.bench_train`; prints its own table).
+- ``lme``: the extractor's training step under the configured loss and under ``--compare``
+  settings (`cowvla.commands.bench_lme`).
 """
 
 from __future__ import annotations
@@ -111,14 +113,21 @@ def bench_train_command(args: list[str]) -> None:
     bench_train(args)
 
 
+def bench_lme_command(args: list[str]) -> dict:
+    from cowvla.commands.bench_lme import bench_lme_command as bench_lme
+
+    return bench_lme(args)
+
+
 # name -> function of the remaining arguments: a dict printed as JSON, or None (printed its own table)
 BENCHMARKS = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command,
-              "train": bench_train_command}
+              "train": bench_train_command, "lme": bench_lme_command}
 
 
 def usage() -> str:
     return (f"usage: cowvla bench WHAT [OVERRIDES ...]\n\nbenchmarks: {', '.join(BENCHMARKS)}\n"
-            "  cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]")
+            "  cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]\n"
+            "  cowvla bench lme [--steps N] [--warmup W] [--compare KEY=VALUE[,KEY=VALUE]]...")
 
 
 def run(args: list[str]) -> int:
