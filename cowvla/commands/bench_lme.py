@@ -101,11 +101,11 @@ def measure(cfg: DictConfig, pool: torch.Tensor, steps: int, warmup: int, work: 
     local = OmegaConf.merge(cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
     device = pick_device(cfg.device)
     with start_run(local, "lme", "bench", work / "runs") as run:
-        result = train(training, lambda draw: {CLIP: pool[draw.indices]}, len(pool), optim, work / "train", run, seed=cfg.seed, device=device, adversary=adversary, desc="bench lme",
-                       cpu_bf16=cfg.perf.cpu_bf16)
+        result = train(training, lambda draw: {CLIP: pool[draw.indices]}, len(pool), optim, work / "train", run,
+                       seed=cfg.seed, device=device, adversary=adversary, desc="bench lme", cpu_bf16=cfg.perf.cpu_bf16)
     step = throughput.median_after(result.step_seconds, warmup)
-    return {"step_s": step, "clips_per_s": cfg.lme.optim.batch_size / step,
-            "stage_steps": cfg.lme.optim.steps, "stage_minutes": cfg.lme.optim.steps * step / 60, "lpips_weights": lpips_weights,
+    return {"step_s": step, "clips_per_s": cfg.lme.optim.batch_size / step, "stage_steps": cfg.lme.optim.steps,
+            "stage_minutes": cfg.lme.optim.steps * step / 60, "lpips_weights": lpips_weights,
             "discriminator": loss.discriminator is not None}
 
 
@@ -121,7 +121,8 @@ def bench_lme_command(args: list[str]) -> dict:
         torch.set_num_threads(base.threads)
     shapes = {(s.lme.optim.batch_size, s.lme.clip_len, s.model.vidtwin.image_size) for s in settings.values()}
     if len(shapes) > 1:
-        raise UserError(f"bench lme --compare: every setting must keep the clip's shape; got (batch, frames, size) {sorted(shapes)}")
+        raise UserError("bench lme --compare: every setting must keep the clip's shape; got (batch, frames, size) "
+                        f"{sorted(shapes)}")
     batch, frames, size = shapes.pop()
     generator = torch.Generator().manual_seed(base.seed)
     pool = torch.rand(2 * batch, 3, frames, size, size, generator=generator) * 2 - 1  # clips in [-1, 1]
