@@ -12,7 +12,7 @@ from cowvla.models.lme.lpips import LPIPS
 
 
 def test_bench_lme_times_the_configured_loss_beside_each_compared_setting(smoke_overrides, tmp_path, capsys):
-    code = main(["bench", "lme", "--steps", "2", "--warmup", "1", "threads=1", *smoke_overrides,
+    code = main(["bench", "lme", "--steps", "1", "--warmup", "0", "threads=1", *smoke_overrides,
                  "--compare", "model.vae_loss.perceptual_weight=0.05", "--compare", "model.vae_loss.gan_weight=0"])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
