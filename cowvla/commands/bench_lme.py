@@ -42,7 +42,7 @@ FLAGS = {"--steps": "timed steps, an integer >= 1", "--warmup": "warm-up steps, 
 
 def parse(args: list[str]) -> tuple[dict, list[str]]:
     """``(options, overrides)`` from the command line; UserError naming the flag on bad input."""
-    opts: dict = {"steps": 5, "warmup": 2, "compare": []}
+    opts: dict = {"steps": 5, "warmup": 3, "compare": []}  # the first steps pay one-time set-up
     overrides, i = [], 0
     while i < len(args):
         arg = args[i]
