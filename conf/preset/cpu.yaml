@@ -1,6 +1,6 @@
 # @package _global_
 # Default laptop size: the paper's structure and values (f=16, N=2, l_a=10, lambdas) at
-# 64x64 pixels with tiny models; the main job should train in about 51 minutes on two idle cores.
+# 64x64 pixels with tiny models; the main job's chain took 75 minutes on two idle cores from a fresh clone.
 defaults:
   - override /benchmark: tabletop_cpu
 preset: cpu
