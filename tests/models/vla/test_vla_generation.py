@@ -61,7 +61,10 @@ def test_cached_greedy_equals_uncached(model, layout):
     prompts = _prompts(layout)
     cached = generate_action_chunks(model, prompts, max_new_tokens=10, use_cache=True)
     uncached = generate_action_chunks(model, prompts, max_new_tokens=10, use_cache=False)
-    assert cached == uncached
+    assert cached.local_ids == uncached.local_ids and cached.finished == uncached.finished
+    # the cache sums attention in another order: the same distribution up to float rounding
+    for a, b in zip(cached.logprobs, uncached.logprobs):
+        assert a == pytest.approx(b, abs=1e-5)
     assert any(len(c) > 1 for c in cached.local_ids)
 
 
