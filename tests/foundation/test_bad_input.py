@@ -3,7 +3,7 @@
 Each row runs the real CLI ``main()`` in this process (a subprocess per row would cost seconds of
 interpreter start each; ``test_cli.py`` runs a few rows through the real entry point) and checks
 the exit code, that stderr is exactly one line naming the problem and what is expected, and that
-nothing was written under ``paths.root``. README.md ("When the input is wrong") lists the rows.
+nothing was written under ``paths.root``. docs/bad-input.md lists the rows.
 """
 
 from __future__ import annotations
@@ -213,7 +213,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path: Path
     assert sorted(p.name for p in root.rglob("*")) == []
 
 
-def test_the_readme_lists_every_row_of_the_catalogue():
-    section = (REPO / "README.md").read_text().split("## When the input is wrong", 1)[1].split("\n## ", 1)[0]
-    listed = [line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+def test_the_docs_list_every_row_of_the_catalogue():
+    page = (REPO / "docs" / "bad-input.md").read_text()
+    listed = [line.split("|")[1].strip() for line in page.splitlines() if line.startswith("| ") and "---" not in line]
     assert listed[1:] == [row[0] for row in CATALOGUE]  # listed[0] is the table's head
