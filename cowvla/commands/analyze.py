@@ -21,7 +21,7 @@ def usage() -> str:
     return (
         "usage: cowvla analyze WHAT [OVERRIDES ...]\n\n"
         f"analyses: {', '.join(ANALYSES)}\n"
-        "each reads the latest matching run or artifact unless told which (see the README)."
+        "each reads the latest matching run or artifact unless told which (docs/reference.md, Analyses)."
     )
 
 

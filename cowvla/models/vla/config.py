@@ -118,7 +118,7 @@ class VLAConfig:
             image) to every visual token. Rotary positions only enter attention scores, so
             without it a visual token's hidden state does not say where in the frame it is;
             a policy that must head for an object needs exactly that. The paper is silent;
-            the small presets turn it on (see README, "Choices").
+            the small presets turn it on (docs/reference.md, "Choices where the paper is silent").
         image_tokens: visual tokens per image (the VQ grid); set by the stage from the
             tokenizer, needed when ``cell_embedding`` is on.
         visual_features: ``"none"`` (the paper: VQ ids only) or ``"conv"``: a convolutional
