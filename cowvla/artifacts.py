@@ -1,10 +1,12 @@
 """Content-addressed stage artifacts: one directory per (stage, key), built once.
 
-The key hashes exactly what changes a stage's output: its config slice and its inputs' keys.
-A built artifact holds ``manifest.json`` (stage, key, config slice, inputs, files with
-sha256 checksums and sizes, metrics). It is built in ``<stage>/.work-<key>`` and renamed into
-place only when complete, under an exclusive file lock, so two processes never build it twice
-and nothing half-written is ever taken for an artifact. The work directory survives a crash:
+The key hashes exactly what changes a stage's output: its config slice, its inputs' keys and the
+version of the stage's code (bumped when what the stage computes changes, so a checkout never
+reuses an artifact its own code would not build). A built artifact holds ``manifest.json``
+(stage, version, key, config slice, inputs, files with sha256 checksums and sizes, metrics).
+It is built in ``<stage>/.work-<key>`` and renamed into place only when complete, under an
+exclusive file lock, so two processes never build it twice and nothing half-written is ever
+taken for an artifact. The work directory survives a crash:
 training checkpoints inside it let a rerun resume.
 
 Reusing an artifact checks it first (:meth:`Artifact.problems`): the manifest parses and every
@@ -38,9 +40,9 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
 
 
-def artifact_key(stage: str, config_slice: dict, input_keys: dict[str, str]) -> str:
-    """Hash of the stage name, its config slice and its inputs' keys."""
-    payload = canonical_json({"stage": stage, "config": config_slice, "inputs": input_keys})
+def artifact_key(stage: str, config_slice: dict, input_keys: dict[str, str], version: int) -> str:
+    """Hash of the stage name, the version of its code, its config slice and its inputs' keys."""
+    payload = canonical_json({"stage": stage, "version": version, "config": config_slice, "inputs": input_keys})
     return hashlib.sha256(payload.encode()).hexdigest()[:KEY_LENGTH]
 
 
@@ -111,6 +113,11 @@ class Artifact:
     @property
     def metrics(self) -> dict:
         return self.manifest.get("metrics", {})
+
+    @property
+    def version(self) -> int | None:
+        """The stage version that built it; None for an artifact built before versions were recorded."""
+        return self.manifest.get("version")
 
     def input(self, stage: str) -> "Artifact":
         """The ``stage`` artifact this one was built from: its manifest's key, in the same store.
@@ -185,6 +192,7 @@ class ArtifactStore:
         verify: str = "size",
         on_damage: str = "error",
         warn: Callable[[str], None] = print,
+        version: int | None = None,
     ) -> tuple[Artifact, bool]:
         """Return ``(artifact, built)``: reuse a finished, intact artifact, or run ``builder(work_dir)``.
 
@@ -193,6 +201,7 @@ class ArtifactStore:
         A reused artifact is checked first (``verify``: ``size`` or ``full``, see
         :meth:`Artifact.problems`); a damaged one raises a UserError naming the file
         (``on_damage=error``) or is removed and rebuilt with one ``warn`` line (``rebuild``).
+        ``version``, the stage version the key was computed with, is recorded in the manifest.
         """
         with self._lock(stage, key):
             final, work = self.path(stage, key), self.work_path(stage, key)
@@ -220,6 +229,7 @@ class ArtifactStore:
                 work / MANIFEST,
                 {
                     "stage": stage,
+                    "version": version,
                     "key": key,
                     "config": config_slice,
                     "inputs": inputs,

@@ -122,7 +122,7 @@ def test_trains_at_once_on_one_root_build_each_artifact_once(tmp_path: Path):
     runs = [json.loads(p.read_text()) for p in (tmp_path / "runs").glob("*/run.json")]
     assert len(runs) == len(built) and all(r["status"] == "finished" for r in runs)
     verify = run_cli("artifacts", "verify", f"paths.root={tmp_path}")
-    assert verify.returncode == 0 and verify.stdout.strip().endswith(f"{len(built)} artifact(s) checked, 0 damaged")
+    assert verify.returncode == 0 and verify.stdout.strip().endswith(f"{len(built)} artifact(s) checked, 0 damaged, 0 stale")
 
 
 def test_damaged_artifact_is_named_in_one_line_never_used_and_rebuilt_on_request(tmp_path: Path, capsys):

@@ -257,7 +257,7 @@ def bench_train_command(args: list[str]) -> dict:
               "overrides": overrides, "preset": base.preset, "device": str(pick_device(base.device)),
               "torch_threads": torch.get_num_threads(), "targets": targets(rows) if rows else [],
               "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    key = artifact_key("bench", {"options": opts, "overrides": overrides}, {})
+    key = artifact_key("bench", {"options": opts, "overrides": overrides}, {}, version=1)
     with start_run(base, "bench", key, runs_root(base)) as run:
         write_json_atomic(run.dir / BENCH_FILE, result)
         run.log_table("bench_train", pd.DataFrame([{k: v for k, v in r.items() if k != "profile"} for r in rows]))

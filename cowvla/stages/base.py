@@ -1,7 +1,9 @@
 """What a pipeline stage is: a config slice, its inputs, and a builder that fills a directory.
 
-A stage's artifact key is the hash of ``config_slice(cfg)`` and its inputs' keys, so changing
-a fine-tuning value leaves data, tokenizers, extractor and pre-training untouched.
+A stage's artifact key is the hash of ``config_slice(cfg)``, its inputs' keys and its
+``version``, so changing a fine-tuning value leaves data, tokenizers, extractor and pre-training
+untouched, and a change to what a stage's code computes (its version bumped) rebuilds it and
+everything downstream.
 """
 
 from __future__ import annotations
@@ -50,6 +52,9 @@ class Stage:
         inputs: upstream stage names this stage reads, given the config.
         config_slice: the part of the config that changes the output (hashed into the key).
         build: fills the work directory and returns the artifact's metrics.
+        version: the version of what ``build`` computes: the ``VERSION`` of the stage's module,
+            bumped by whoever changes its output (tests/stages/test_stage_versions.py catches
+            an output that changed under an unchanged version).
         enabled: whether the configured variant uses this stage at all.
         feeds_next: when built, the next node goes on with this node's random stream instead
             of starting from the seed (a cache built for its consumer, as if inside its run).
@@ -60,6 +65,7 @@ class Stage:
     inputs: Callable[[DictConfig], list[str]]
     config_slice: Callable[[DictConfig], dict]
     build: Callable[[StageContext, Path], dict]
+    version: int
     enabled: Callable[[DictConfig], bool] = lambda cfg: True
     feeds_next: bool = False
     distributed: bool = False

@@ -23,6 +23,8 @@ from cowvla.data.lerobot import INFO_PATH, write_dataset
 from cowvla.stages.base import StageContext, plain
 from cowvla.tokenizers.text import TextTokenizer
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 SPLITS = ("video", "demos", "generic")
 TEXT_TOKENIZER_DIR = "text_tokenizer"
 

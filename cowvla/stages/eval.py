@@ -33,6 +33,8 @@ from cowvla.stages.fast import TOKENIZER_DIR
 from cowvla.stages.reference_bc import load_reference_policy
 from cowvla.tokenizers.fast import FastTokenizer
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 
 def inputs(cfg: DictConfig) -> list[str]:
     needs = POLICIES[cfg.eval.policy].needs(cfg)

@@ -17,6 +17,8 @@ from cowvla.data.samplers import action_chunks, frame_rows, window_starts
 from cowvla.stages.base import StageContext, plain
 from cowvla.tokenizers.fast import FastTokenizer
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 TOKENIZER_DIR = "tokenizer"
 
 

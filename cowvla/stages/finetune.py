@@ -37,6 +37,8 @@ from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.tokenizers.fast import FastTokenizer
 from cowvla.tokenizers.text import TextIds
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 
 def from_pretrain(cfg: DictConfig) -> bool:
     return cfg.finetune.init_from_pretrain and cfg.pretrain.enabled

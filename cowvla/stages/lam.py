@@ -23,6 +23,8 @@ from cowvla.data.frames import SplitFrames, load_split, to_tensor
 from cowvla.data.samplers import window_starts
 from cowvla.training.loop import train
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 ENCODE_BATCH = 128
 NONE = "none"  # lam.kind of a variant without a latent-action model
 

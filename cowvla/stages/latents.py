@@ -31,6 +31,8 @@ from cowvla.stages.base import Stage, StageContext
 from cowvla.data.frames import SplitFrames, load_split, to_tensor
 from cowvla.stages.lme import load_extractor
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 NAME = "latents"
 ENCODE_BATCH = 16
 NO_TARGET = "none"  # pretrain.target of a variant whose query regresses nothing
@@ -98,4 +100,4 @@ def build(ctx: StageContext, out: Path, consumer: ModuleType) -> dict:
 def stage_for(consumer: ModuleType) -> Stage:
     """The latents stage that feeds ``consumer`` (enabled when it regresses a latent)."""
     return Stage(NAME, lambda cfg: ["data", "lme"], partial(config_slice, consumer=consumer),
-                 partial(build, consumer=consumer), enabled=consumer.uses_latent, feeds_next=True)
+                 partial(build, consumer=consumer), VERSION, enabled=consumer.uses_latent, feeds_next=True)

@@ -34,6 +34,8 @@ from cowvla.models.pretrained import load_pretrained
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.training.loop import Adversary, train
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 CLIP = "clip"  # batch key: (B, 3, f, H, W) in [-1, 1]
 GENERIC_MODEL_DIR = "generic_model"  # the extractor after the generic-video phase
 

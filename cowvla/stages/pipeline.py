@@ -1,9 +1,9 @@
 """Run the stage graph for one config: build what is missing, reuse what is cached.
 
 ``run_pipeline(cfg, target="eval")`` walks the stages the variant needs in dependency order,
-computes each key from its config slice and its inputs' keys, and either reuses the artifact
-or builds it inside a tracked run (one W&B run per executed stage). It prints one line per
-stage saying whether it was reused or ran, and how long it took.
+computes each key from its config slice, its inputs' keys and its stage version, and either
+reuses the artifact or builds it inside a tracked run (one W&B run per executed stage). It
+prints one line per stage saying whether it was reused or ran, and how long it took.
 """
 
 from __future__ import annotations
@@ -74,7 +74,8 @@ def plan_keys(cfg: DictConfig, target: str = "eval") -> dict[str, str]:
     keys: dict[str, str] = {}
     for name in required_stages(cfg, target):
         stage = STAGES[name]
-        keys[name] = artifact_key(stage.name, stage.config_slice(cfg), _by_stage(stage.inputs(cfg), keys))
+        keys[name] = artifact_key(stage.name, stage.config_slice(cfg), _by_stage(stage.inputs(cfg), keys),
+                                  stage.version)
     return keys
 
 
@@ -121,7 +122,7 @@ def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, 
             artifact, _ = store.build(stage.name, key, config_slice, {d: a.key for d, a in inputs.items()}, builder,
                                       force=stage.name in cfg.stages.force or name in cfg.stages.force,
                                       verify=cfg.artifacts.verify, on_damage=cfg.artifacts.on_damage,
-                                      warn=lambda line: print(line, file=sys.stderr))
+                                      warn=lambda line: print(line, file=sys.stderr), version=stage.version)
             if collective and not ran:
                 distributed.broadcast(False, world)  # reused: nobody trains
         elif collective and distributed.broadcast(None, world):

@@ -29,6 +29,8 @@ from cowvla.stages.vla_common import (
 from cowvla.stages.vq import load_tokens
 from cowvla.tokenizers.vocab import VocabLayout
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 
 def uses_latent(cfg: DictConfig) -> bool:
     return cfg.pretrain.layout == "latent" and cfg.pretrain.target != NO_TARGET

@@ -30,6 +30,8 @@ from cowvla.stages.fast import chunks_at_every_step
 from cowvla.stages.vla_common import text_ids
 from cowvla.training.loop import train
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 
 def inputs(cfg: DictConfig) -> list[str]:
     return ["data"]

@@ -10,7 +10,7 @@
 A key of ``STAGES`` is a node of the graph; ``Stage.name`` is the stage it runs (its artifact
 folder, its W&B job type, what ``stages.force`` names). The ``latents`` stage has one node per
 consumer, and a consumer reads it as its input ``latents``. A new stage is one module with
-``inputs``/``config_slice``/``build`` and one entry here.
+``inputs``/``config_slice``/``build``/``VERSION`` and one entry here.
 
 Config values that pick an implementation are checked against the registry that dispatches on
 them (`CHOICES`), so a new pre-training layout, latent target, extractor, latent-action model
@@ -26,19 +26,23 @@ from cowvla.errors import UserError
 from cowvla.stages.base import Stage
 
 STAGES: dict[str, Stage] = {
-    "data": Stage("data", lambda cfg: [], data.config_slice, data.build),
-    "vq": Stage("vq", lambda cfg: ["data"], vq.config_slice, vq.build),
-    "fast": Stage("fast", lambda cfg: ["data"], fast.config_slice, fast.build),
-    "lme": Stage("lme", lambda cfg: ["data"], lme.config_slice, lme.build),
-    "lam": Stage("lam", lambda cfg: ["data"], lam.config_slice, lam.build, enabled=lambda cfg: cfg.lam.kind != lam.NONE),
+    "data": Stage("data", lambda cfg: [], data.config_slice, data.build, data.VERSION),
+    "vq": Stage("vq", lambda cfg: ["data"], vq.config_slice, vq.build, vq.VERSION),
+    "fast": Stage("fast", lambda cfg: ["data"], fast.config_slice, fast.build, fast.VERSION),
+    "lme": Stage("lme", lambda cfg: ["data"], lme.config_slice, lme.build, lme.VERSION),
+    "lam": Stage("lam", lambda cfg: ["data"], lam.config_slice, lam.build, lam.VERSION,
+                  enabled=lambda cfg: cfg.lam.kind != lam.NONE),
     latents.node("pretrain"): latents.stage_for(pretrain),
-    "pretrain": Stage("pretrain", pretrain.inputs, pretrain.config_slice, pretrain.build,
+    "pretrain": Stage("pretrain", pretrain.inputs, pretrain.config_slice, pretrain.build, pretrain.VERSION,
                       enabled=lambda cfg: cfg.pretrain.enabled, distributed=True),
     latents.node("finetune"): latents.stage_for(finetune),
-    "finetune": Stage("finetune", finetune.inputs, finetune.config_slice, finetune.build, distributed=True),
-    "state_bc": Stage("state_bc", reference_bc.inputs, reference_bc.config_slice("state_bc"), reference_bc.build_state_bc),
-    "pixel_bc": Stage("pixel_bc", reference_bc.inputs, reference_bc.config_slice("pixel_bc"), reference_bc.build_pixel_bc),
-    "eval": Stage("eval", eval_stage.inputs, eval_stage.config_slice, eval_stage.build),
+    "finetune": Stage("finetune", finetune.inputs, finetune.config_slice, finetune.build, finetune.VERSION,
+                       distributed=True),
+    "state_bc": Stage("state_bc", reference_bc.inputs, reference_bc.config_slice("state_bc"), reference_bc.build_state_bc,
+                       reference_bc.VERSION),
+    "pixel_bc": Stage("pixel_bc", reference_bc.inputs, reference_bc.config_slice("pixel_bc"), reference_bc.build_pixel_bc,
+                       reference_bc.VERSION),
+    "eval": Stage("eval", eval_stage.inputs, eval_stage.config_slice, eval_stage.build, eval_stage.VERSION),
 }
 STAGE_ORDER = tuple(STAGES)  # dependency order: every node comes after its inputs
 STAGE_NAMES = tuple(dict.fromkeys(stage.name for stage in STAGES.values()))

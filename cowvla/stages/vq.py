@@ -24,6 +24,8 @@ from cowvla.models.vq.model import IMAGES, VisualTokenizer
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.training.loop import train
 
+VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+
 CACHED_SPLITS = ("video", "demos")
 ENCODE_BATCH = 256
 

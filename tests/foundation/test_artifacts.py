@@ -12,12 +12,13 @@ from cowvla.artifacts import MANIFEST, ArtifactStore, artifact_key
 from cowvla.errors import UserError
 
 
-def test_key_changes_with_config_and_inputs_only():
-    base = artifact_key("vq", {"lr": 1e-3, "steps": 5}, {"data": "abc"})
-    assert base == artifact_key("vq", {"steps": 5, "lr": 1e-3}, {"data": "abc"})  # order-free
-    assert base != artifact_key("vq", {"lr": 2e-3, "steps": 5}, {"data": "abc"})
-    assert base != artifact_key("vq", {"lr": 1e-3, "steps": 5}, {"data": "abd"})
-    assert base != artifact_key("fast", {"lr": 1e-3, "steps": 5}, {"data": "abc"})
+def test_key_changes_with_config_inputs_and_version_only():
+    base = artifact_key("vq", {"lr": 1e-3, "steps": 5}, {"data": "abc"}, 1)
+    assert base == artifact_key("vq", {"steps": 5, "lr": 1e-3}, {"data": "abc"}, 1)  # order-free
+    assert base != artifact_key("vq", {"lr": 2e-3, "steps": 5}, {"data": "abc"}, 1)
+    assert base != artifact_key("vq", {"lr": 1e-3, "steps": 5}, {"data": "abd"}, 1)
+    assert base != artifact_key("fast", {"lr": 1e-3, "steps": 5}, {"data": "abc"}, 1)
+    assert base != artifact_key("vq", {"lr": 1e-3, "steps": 5}, {"data": "abc"}, 2)
 
 
 def test_build_then_reuse_and_manifest(tmp_path: Path):
@@ -31,10 +32,11 @@ def test_build_then_reuse_and_manifest(tmp_path: Path):
         (work / "checkpoints" / "last.pt").write_bytes(b"scratch")
         return {"psnr": 30.0}
 
-    art, built = store.build("vq", "k1", {"lr": 1}, {"data": "d"}, builder)
+    art, built = store.build("vq", "k1", {"lr": 1}, {"data": "d"}, builder, version=3)
     assert built and len(calls) == 1
     manifest = art.manifest
     assert manifest["stage"] == "vq" and manifest["key"] == "k1" and manifest["metrics"] == {"psnr": 30.0}
+    assert art.version == 3
     assert list(manifest["files"]) == ["weights.bin"]  # training scratch is not part of the artifact
     assert not (art.path / "checkpoints").exists()
     assert manifest["sizes"] == {"weights.bin": 3}
@@ -154,3 +156,20 @@ def test_two_processes_never_build_the_same_artifact(tmp_path: Path):
         assert p.exitcode == 0
     assert log.read_text().count("built") == 1
     assert (tmp_path / "store" / "data" / "same" / MANIFEST).is_file()
+
+
+def test_verify_lists_artifacts_of_another_stage_version_as_stale(tmp_path: Path, capsys):
+    from cowvla.commands import artifacts
+    from cowvla.stages.registry import STAGES
+
+    store = ArtifactStore(tmp_path / "artifacts")
+    current = STAGES["vq"].version
+    store.build("vq", "now", {}, {}, lambda work: (work / "f").write_text("x") and {}, version=current)
+    store.build("vq", "old", {}, {}, lambda work: (work / "f").write_text("x") and {}, version=current - 1)
+    store.build("vq", "unrecorded", {}, {}, lambda work: (work / "f").write_text("x") and {})
+
+    assert artifacts.run(["verify", f"paths.root={tmp_path}"]) == 0  # stale is not damage
+    lines = dict(line.split("  ", 1) for line in capsys.readouterr().out.splitlines()[:-1])
+    assert lines["vq/now"] == "ok"
+    assert lines["vq/old"].startswith(f"stale    built by vq version {current - 1}; this checkout's is {current}")
+    assert lines["vq/unrecorded"].startswith("stale    built by vq an unrecorded version")
