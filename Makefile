@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup system-deps libero-deps train test test-slow test-all
+.PHONY: setup system-deps libero-deps train reproduce test test-slow test-all
 
 setup: $(VENV)/.installed
 
@@ -30,6 +30,10 @@ libero-deps: setup
 
 train: setup
 	$(VENV)/bin/cowvla train +ablation=motion_cot
+
+# The README's main-job row: the main job from an empty artifact root for seeds 0, 1, 2 (hours on a CPU).
+reproduce: setup
+	$(VENV)/bin/cowvla reproduce --seeds 0,1,2
 
 test: setup
 	$(PY) -m pytest -q

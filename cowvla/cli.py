@@ -1,6 +1,7 @@
 """The ``cowvla`` command: one table from subcommand to its module in `cowvla.commands`.
 
     cowvla train +ablation=motion_cot          # the whole chain, cached stages reused
+    cowvla reproduce --seeds 0,1,2             # the main job from empty artifact roots, with its spread
     cowvla eval policy=scripted                # score a policy on the built-in suites
     cowvla sweep lambda_grid -m                # a paper table as a Hydra multirun
     cowvla analyze motion-clusters             # figures and tables from real runs
@@ -31,6 +32,7 @@ OUT_OF_ROOM = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)  # a write that failed f
 # name -> (module in cowvla.commands, one-line summary for the top-level help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("train", "run a variant's whole chain (cached stages reused)"),
+    "reproduce": ("reproduce", "the main job from an empty artifact root per seed, with its spread"),
     "sweep": ("sweep", "run a sweep from sweeps/ (paper tables, grids, Optuna)"),
     "eval": ("evaluate", "closed-loop evaluation on the built-in suites"),
     "analyze": ("analyze", "figures and tables from runs and artifacts"),

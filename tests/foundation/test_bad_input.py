@@ -111,6 +111,8 @@ CATALOGUE = [
     ("data-no-action", ["data"], "data: expected one of generate, info", None),
     ("artifacts-no-action", ["artifacts"], "artifacts: expected one of verify", None),
     ("artifacts-unknown", ["artifacts", "verify", "vq/0123"], "artifacts verify vq/0123: no such artifact", None),
+    ("reproduce-bad-seeds", ["reproduce", "--seeds", "0,one"], "--seeds '0,one': expected comma-separated integers", None),
+    ("reproduce-seed-override", ["reproduce", "seed=3"], "seed=3: cowvla reproduce takes its seeds from --seeds", None),
     ("sweep-no-name", ["sweep"], "sweep: name a sweep, one of", None),
     ("sweep-unknown", ["sweep", "lambda_gird", "-m"], "unknown sweep 'lambda_gird': expected one of", None),
     ("sweep-unknown-flag", ["sweep", "lambda_grid", "--dry"], "unknown option --dry; expected -m, --plan, --only or --dashboard", None),
