@@ -2,7 +2,8 @@
 #   benchmark -> cowvla/envs + cowvla/data, tokenizer -> cowvla/tokenizers + cowvla/models/vq,
 #   lme -> cowvla/models/lme, lam -> cowvla/models/lam, pretrain/finetune -> cowvla/models/vla,
 #   eval -> cowvla/evaluation, tracker -> cowvla/tracking, analysis -> analysis/ (cowvla analyze),
-#   preset -> model sizes (smoke/cpu/paper).
+#   preset -> model sizes (smoke/cpu/paper: its defaults pick conf/model/<family>/<preset>.yaml)
+#   and training budgets.
 defaults:
   - cowvla_schema
   - tokenizer: default
@@ -38,6 +39,7 @@ perf:                 # how fast, not what: never part of an artifact key (`cowv
   # attention=eager (torch's fused CPU attention is slower in bf16). It rounds as a GPU does and,
   # like the device, is not part of an artifact key: use stages.force to retrain a cached stage.
   cpu_bf16: false
+  env_workers: 2      # processes that record Meta-World's scripted episodes (the data are the same for any number)
 artifacts:
   verify: size        # checks before reusing an artifact: size (manifest + file sizes) | full (+ checksums)
   on_damage: error    # a damaged artifact: error (one line naming the file) | rebuild (warn, rebuild it)

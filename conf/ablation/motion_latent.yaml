@@ -7,9 +7,7 @@ pretrain:
   target: motion
   use_vf: false
 finetune:
-  # A query kept in the window with nothing to supervise it cost a motion-pre-trained decoder
-  # over a third of its success on the validation seeds (docs/results.md).
-  use_query: false
+  use_query: false   # nothing would supervise a query in fine-tuning (docs/results.md says what one costs)
   lambda1: 0.0
   lambda2: 0.0
 # Fig. 6: a compact latent of the clip without our co-fine-tuning terms sits with the latent actions.

@@ -1,4 +1,5 @@
-# Wan 2.1 VAE latent baseline (paper Table 6): diffusers.AutoencoderKLWan; clips need 1+4k frames.
+# Training the Wan 2.1 VAE latent baseline (paper Table 6, diffusers.AutoencoderKLWan), stage lme;
+# its sizes and loss: model.wan and model.vae_loss, conf/model/lme/<preset>.yaml. Clips need 1+4k frames.
 kind: wan
 clip_len: 17
 clip_stride: 1

@@ -18,5 +18,5 @@ pixel_bc:
   shift: 2
   hidden: 512
   text_dim: 64
-  # 6,000 x 64 frames: 0.685 on the validation seeds against 0.522 at 3,000 (docs/results.md).
+  # 6,000 x 64 frames, chosen on the validation seeds (docs/results.md, "`pixel_bc` at 384,000 samples").
   optim: {steps: 6000, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-4, warmup_steps: 100, grad_clip: 1.0, ckpt_every: 500, log_every: 50}

@@ -1,14 +1,18 @@
 """Compose the Hydra config for a command line and check it, turning every mistake into one line.
 
-``compose(overrides)`` is what ``cowvla train``/``eval``/``data`` and the tests use: the real
-config tree via Hydra's compose API, the dataclass schema, then cross-field checks. Any problem
-raises :class:`cowvla.errors.UserError` naming the override or key and what is allowed.
+``compose(overrides)`` is what every command (``train``, ``eval``, ``sweep``, ``bench``, ...)
+and the tests use: the real config tree via Hydra's compose API, the dataclass schema, then
+`validate`, every check a config gets, before any stage runs. Any problem raises
+:class:`cowvla.errors.UserError` naming the override or key and what is allowed.
 """
 
 from __future__ import annotations
 
+import os
 import re
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
@@ -19,9 +23,10 @@ from omegaconf.errors import OmegaConfBaseException
 
 from cowvla.artifacts import DAMAGE_POLICIES, VERIFY_LEVELS
 from cowvla.benchmarks import benchmark_class
-from cowvla.config.schema import SUITE_NAMES, register_schema
+from cowvla.config.schema import check_limits, register_schema
 from cowvla.errors import UserError
 from cowvla.paths import config_dir
+from cowvla.stages.registry import check_config
 
 CONFIG_NAME = "config"
 # Groups that conf/config.yaml declares as `name: null`; Hydra rejects `+name=x` for them
@@ -44,8 +49,11 @@ def group_options(group: str) -> list[str]:
     return sorted(p.stem for p in (config_dir() / group).glob("*.yaml"))
 
 
-def compose(overrides: Sequence[str] = (), config_name: str = CONFIG_NAME) -> DictConfig:
-    """The resolved config for these overrides, validated; raises UserError on bad input."""
+def compose(overrides: Sequence[str] = (), config_name: str = CONFIG_NAME, writes: bool = True) -> DictConfig:
+    """The resolved config for these overrides, validated; raises UserError on bad input.
+
+    ``writes``: the command writes under ``paths.root``, so its folders must be writable (False
+    for those that only read it, such as ``cowvla runs``: a read-only archive still lists)."""
     register_schema()
     overrides = normalize_overrides(overrides)
     GlobalHydra.instance().clear()
@@ -60,7 +68,7 @@ def compose(overrides: Sequence[str] = (), config_name: str = CONFIG_NAME) -> Di
         OmegaConf.resolve(cfg)
     except OmegaConfBaseException as exc:
         raise UserError(f"config: {_first_line(exc)}") from None
-    validate(cfg)
+    validate(cfg, writes)
     return cfg
 
 
@@ -93,45 +101,43 @@ def _explain(exc: BaseException, overrides: Sequence[str]) -> str:
     return f"bad overrides {list(overrides)}: {_first_line(exc)}"
 
 
-def validate(cfg: DictConfig) -> None:
-    """Cross-field and range checks that a type schema cannot express.
+def validate(cfg: DictConfig, writes: bool = True) -> None:
+    """Every check a config gets before anything runs, in one place (`compose` calls it).
 
-    Values that pick an implementation (layouts, targets, extractors, policies) are checked by
-    the registries that dispatch on them (`cowvla.stages.registry.check_choices`).
+    Each number against its `Limits` in the schema; what only the chosen benchmark can judge;
+    values that pick an implementation, and what each one needs, against the registries that
+    dispatch on them (`cowvla.stages.registry.check_config`); the cross-field rules below; last,
+    where the command ``writes``, that the output folders can be written.
     """
-    bench, ft, pre = cfg.benchmark, cfg.finetune, cfg.pretrain
-    benchmark_class(bench.kind).check_config(cfg)  # what only the chosen benchmark can judge
-    _check(ft.lambda1 >= 0, f"finetune.lambda1={ft.lambda1}: must be >= 0")
-    _check(ft.lambda2 >= 0, f"finetune.lambda2={ft.lambda2}: must be >= 0")
-    _check(ft.chunk_regression_weight >= 0,
-           f"finetune.chunk_regression_weight={ft.chunk_regression_weight}: must be >= 0")
-    _check(0 <= ft.image_shift < bench.image_size // 2,
+    check_limits(cfg)
+    bench, ft = cfg.benchmark, cfg.finetune
+    benchmark_class(bench.kind).check_config(cfg)
+    check_config(cfg)
+    _check(ft.image_shift < bench.image_size // 2,
            f"finetune.image_shift={ft.image_shift}: expected 0 <= shift < image_size / 2 = {bench.image_size // 2}")
     _check(ft.image_shift == 0 or cfg.model.vla.visual_features != "none",
            f"finetune.image_shift={ft.image_shift} shifts the frames the visual stem reads, but "
            "model.vla.visual_features=none has no stem: set a stem or image_shift=0")
-    _check(ft.n_keyframes >= 1, f"finetune.n_keyframes={ft.n_keyframes}: N must be >= 1")
-    _check(ft.chunk_len >= 1, f"finetune.chunk_len={ft.chunk_len}: l_a must be >= 1")
-    _check(ft.demos_per_task is None or 1 <= ft.demos_per_task <= bench.demos_per_task,
+    _check(ft.demos_per_task is None or ft.demos_per_task <= bench.demos_per_task,
            f"finetune.demos_per_task={ft.demos_per_task}: expected null or 1..benchmark.demos_per_task={bench.demos_per_task}")
-    _check(ft.curve_every >= 0 and ft.curve_every % ft.optim.ckpt_every == 0,
+    _check(ft.curve_every % ft.optim.ckpt_every == 0,
            f"finetune.curve_every={ft.curve_every}: expected 0 (off) or a multiple of "
            f"finetune.optim.ckpt_every={ft.optim.ckpt_every} (curve points are taken at checkpoints)")
-    _check(ft.curve_episodes_per_task >= 1,
-           f"finetune.curve_episodes_per_task={ft.curve_episodes_per_task}: must be >= 1")
-    _check(pre.latent_weight >= 0, f"pretrain.latent_weight={pre.latent_weight}: must be >= 0")
-    _check(pre.clip_len >= 2, f"pretrain.clip_len={pre.clip_len}: a clip needs >= 2 frames")
-    for name in bench.suites:
-        _check(name in SUITE_NAMES, f"benchmark.suites: unknown suite {name!r}; expected some of {list(SUITE_NAMES)}")
-    for name in cfg.eval.suites:
-        _check(name in SUITE_NAMES, f"eval.suites: unknown suite {name!r}; expected some of {list(SUITE_NAMES)}")
+    sizes = benchmark_class(bench.kind).suite_sizes(cfg)
+    for key in ("benchmark.suites", "eval.suites"):
+        names = list(OmegaConf.select(cfg, key))
+        _check(bool(names), f"{key}=[]: expected some of {list(sizes)}")
+        for name in names:
+            _check(name in sizes, f"{key}: unknown suite {name!r}; expected some of {list(sizes)}")
     _choice("eval.initial_states", cfg.eval.initial_states, ("eval", "validation", "demos"))
     for row in cfg.reference.rows:
         _check(row in ("state_bc", "pixel_bc"), f"reference.rows: unknown reference policy {row!r}; expected some of state_bc, pixel_bc")
+    _choice("reference.state_bc.encoder", cfg.reference.state_bc.encoder, ("mlp", "entities"))
     for suite, indices in (bench.task_indices or {}).items():
-        _check(suite in SUITE_NAMES, f"benchmark.task_indices: unknown suite {suite!r}; expected some of {list(SUITE_NAMES)}")
-        _check(indices is None or (len(indices) > 0 and all(0 <= i < 10 for i in indices)),
-               f"benchmark.task_indices.{suite}={indices if indices is None else list(indices)}: expected a non-empty list of task indices 0..9")
+        _check(suite in sizes, f"benchmark.task_indices: unknown suite {suite!r}; expected some of {list(sizes)}")
+        _check(indices is None or (len(indices) > 0 and all(0 <= i < sizes[suite] for i in indices)),
+               f"benchmark.task_indices.{suite}={indices if indices is None else list(indices)}: "
+               f"expected a non-empty list of task indices 0..{sizes[suite] - 1}")
     if cfg.eval.initial_states == "demos":
         _check(cfg.eval.episodes_per_task <= bench.demos_per_task,
                f"eval.episodes_per_task={cfg.eval.episodes_per_task} with eval.initial_states=demos: "
@@ -148,17 +154,39 @@ def validate(cfg: DictConfig) -> None:
     _choice("perf.shard", cfg.perf.shard, ("none", "fsdp2"))
     _check(not (cfg.perf.compile and cfg.perf.shard == "fsdp2"),
            "perf.compile=true with perf.shard=fsdp2: compiling sharded layers is untested here; use one of them")
-    if pre.layout == "latent_action":
-        _check(cfg.lam.kind != "none", "pretrain.layout=latent_action needs lam=lapa or lam=villa_x")
-    if pre.target == "wan":
-        _check(cfg.lme.kind == "wan", "pretrain.target=wan needs lme=wan")
-        _check((pre.clip_len - 1) % 4 == 0, f"pretrain.clip_len={pre.clip_len}: the Wan VAE needs 1+4k frames")
-    if pre.target in ("motion", "structure"):
-        _check(cfg.lme.kind == "vidtwin", f"pretrain.target={pre.target} needs lme=vidtwin")
     factor = _vq_downsample(cfg)
     if factor:
         _check(bench.image_size % factor == 0,
                f"benchmark.image_size={bench.image_size}: not divisible by the VQ tokenizer's patch size {factor}")
+    if writes:
+        _check_output_folders(cfg)
+
+
+def _check_output_folders(cfg: DictConfig) -> None:
+    """Each folder a command writes under can be written, so a typo'd root ends here, not after a stage."""
+    root = Path(cfg.paths.root)
+    folders = {"paths.root": root, "paths.artifacts": root / cfg.paths.artifacts, "paths.runs": root / cfg.paths.runs}
+    if cfg.analysis.out is not None:
+        folders["analysis.out"] = Path(cfg.analysis.out)
+    for key, folder in folders.items():
+        reason = _unwritable(folder)
+        _check(reason is None, f"{key}={OmegaConf.select(cfg, key)}: {reason}; expected a folder you can write to")
+
+
+def _unwritable(folder: Path) -> str | None:
+    """Why ``folder`` cannot hold outputs, or None. Its nearest existing ancestor is tried with an
+    empty folder made and removed at once, so the check leaves nothing behind (and, unlike
+    `os.access`, tells the truth for root, read-only mounts and /proc)."""
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        return f"{existing} is a file"
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".cowvla-write-check-", dir=existing))
+    except OSError as exc:
+        return f"cannot create a folder in {existing} ({exc.strerror})"
+    return None
 
 
 def _vq_downsample(cfg: DictConfig) -> int | None:

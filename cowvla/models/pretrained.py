@@ -4,6 +4,11 @@
 and ``model.safetensors`` (the weights); ``Cls.from_pretrained(dir)`` rebuilds it, and
 `load_pretrained` picks the class from ``config.json`` (an extractor or latent-action folder
 of either kind). Every model family's top-level module subclasses `Pretrained`.
+
+A config field that a later version removes stays loadable: the config class lists it in
+``RETIRED`` (field -> the one value whose behaviour the code still has, or `ANY_VALUE` for a field
+that never changed what the model computes), so folders saved before load as they did, and a
+folder saved with a setting the code no longer has is refused by name.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from safetensors.torch import load_model, save_file, save_model
 
 CONFIG_NAME = "config.json"
 WEIGHTS_NAME = "model.safetensors"
+ANY_VALUE = object()  # in a RETIRED map: whatever the folder saved, the model computed the same
 
 _CLASSES: dict[str, type["Pretrained"]] = {}
 
@@ -65,9 +71,21 @@ class Pretrained:
         saved = read_config(directory)
         if saved["class"] != cls.__name__:
             raise ValueError(f"{directory}: holds a {saved['class']}, not a {cls.__name__}")
+        saved["config"] = _without_retired(cls.config_class, saved["config"], directory)
         model = cls.from_saved(saved)
         model.load_weights(directory)
         return model.to(device).eval()
+
+
+def _without_retired(config_class: type, fields: dict, directory: str | Path) -> dict:
+    """A saved config's fields less those ``config_class.RETIRED`` lists, each checked against
+    the value the code still implements."""
+    retired = getattr(config_class, "RETIRED", {})
+    for name, kept in retired.items():
+        if name in fields and kept is not ANY_VALUE and fields[name] != kept:
+            raise ValueError(f"{directory}: saved with {name}={fields[name]!r}, a setting this version of "
+                             f"{config_class.__name__} no longer has (only {kept!r})")
+    return {name: value for name, value in fields.items() if name not in retired}
 
 
 def read_config(directory: str | Path) -> dict:

@@ -14,30 +14,30 @@ replacement (``vector_quantize_pytorch.VectorQuantize``) instead of NSVQ with sc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
 from cowvla.models.lam.base import FRAMES, LAMConfig, LAMOutput, LatentCode, LatentQuantizer, lam_losses
 from cowvla.models.lam.layers import FrameDecoder, PatchEmbed, Transformer, init_weights
-from cowvla.models.pretrained import Pretrained
+from cowvla.models.pretrained import ANY_VALUE, Pretrained
 
 
 @dataclass
 class LAPAConfig(LAMConfig):
-    """LAPA hyperparameters (see :class:`LAMConfig` for the shared fields).
+    """LAPA hyperparameters (see :class:`LAMConfig` for the shared fields). The pair's distance
+    in time is the clip's (``lam.frame_gap`` steps): the model sees its first and last frame.
 
     Parameters:
         n_tokens: latent tokens per frame pair (LAPA: 4).
         codebook_size: codebook entries (LAPA: 8).
-        frame_gap: seconds between ``x_t`` and ``x_{t+k}`` (LAPA: about 0.6 s). Read by the
-            data pipeline when it cuts clips, not by the model: the model sees the first and
-            last frame of each clip.
     """
+
+    RETIRED: ClassVar[dict[str, Any]] = {"frame_gap": ANY_VALUE}  # never read by the model
 
     n_tokens: int = 4
     codebook_size: int = 8
-    frame_gap: float = 0.6
 
 
 class LAPA(Pretrained, nn.Module):

@@ -2,7 +2,8 @@
 
 Every hyperparameter of ``vidtwin.py``, ``wan.py`` and ``losses.py`` lives in one of these
 dataclasses; the field names are the config keys (``model.vidtwin.*``, ``model.wan.*``,
-``model.vae_loss.*``); their sizes per preset live in ``conf/preset/*.yaml``.
+``model.vae_loss.*``). They hold no defaults: the values live in one place, one file per preset,
+``conf/model/lme/<preset>.yaml``.
 
 The ``paper`` preset reproduces the shapes of the paper's Implementation Details (§4.2):
 224×224 clips of f = 16 frames, z_s of 4×16×7×7, z_m^h and z_m^w of 8×16×7, D_m = 1792.
@@ -14,6 +15,7 @@ encoder/decoder are convolutional here (see ``vidtwin.py``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 
 def _check_groups(name: str, channels: int, groups: int) -> None:
@@ -57,9 +59,6 @@ class LMEConfig:
             (d_z, f, w) / (d_z, f, h) feature: ``sum`` broadcasts them along height / width and
             adds them (VidTwin); ``product`` multiplies them, an outer product per channel and
             frame, so a cell is driven only where its column's and its row's features both are.
-        motion_source: what the motion branch averages: ``latent``, the encoder's latent z of
-            every frame (VidTwin); ``delta``, z of every frame minus z of the clip's first frame,
-            so z_m holds only what changed over the clip and no still content of the scene.
         still_structure_prob: in training mode, the share of clips whose z_s is encoded from their
             first frame held still (the motion still reads the moving clip), so the decoder must
             draw the arm where z_m puts it: cross-reconstruction (paper Fig. 4) as a training
@@ -72,32 +71,35 @@ class LMEConfig:
         logvar_max: upper clamp of the posterior log-variance.
     """
 
-    image_size: int = 64
-    num_frames: int = 16
-    in_channels: int = 3
-    patch_size: int = 4
-    channels: tuple[int, ...] = (64, 128)
-    num_res_blocks: int = 1
-    temporal_kernel: int = 3
-    norm_groups: int = 8
-    latent_channels: int = 128
-    num_queries: int = 1
-    qformer_dim: int = 64
-    qformer_layers: int = 2
-    qformer_heads: int = 4
-    qformer_ffn_dim: int = 256
-    qformer_cross_every: int = 1
-    structure_channels: int = 64
-    structure_down_blocks: int = 0
-    structure_latent_channels: int = 4
-    motion_down_blocks: int = 1
-    motion_latent_channels: int = 8
-    motion_fusion: str = "sum"
-    motion_source: str = "latent"
-    still_structure_prob: float = 0.0
-    sample_posterior: bool = False
-    logvar_min: float = -30.0
-    logvar_max: float = 20.0
+    # A field earlier versions saved (see `cowvla.models.pretrained`): the motion branch reading
+    # the change since the clip's first frame, a switch that is gone.
+    RETIRED: ClassVar[dict[str, Any]] = {"motion_source": "latent"}
+
+    image_size: int
+    num_frames: int
+    in_channels: int
+    patch_size: int
+    channels: tuple[int, ...]
+    num_res_blocks: int
+    temporal_kernel: int
+    norm_groups: int
+    latent_channels: int
+    num_queries: int
+    qformer_dim: int
+    qformer_layers: int
+    qformer_heads: int
+    qformer_ffn_dim: int
+    qformer_cross_every: int
+    structure_channels: int
+    structure_down_blocks: int
+    structure_latent_channels: int
+    motion_down_blocks: int
+    motion_latent_channels: int
+    motion_fusion: str
+    still_structure_prob: float
+    sample_posterior: bool
+    logvar_min: float
+    logvar_max: float
 
     def __post_init__(self) -> None:
         self.channels = tuple(int(c) for c in self.channels)
@@ -127,8 +129,6 @@ class LMEConfig:
             )
         if self.motion_fusion not in ("sum", "product"):
             raise ValueError(f"motion_fusion={self.motion_fusion!r} must be 'sum' or 'product'")
-        if self.motion_source not in ("latent", "delta"):
-            raise ValueError(f"motion_source={self.motion_source!r} must be 'latent' or 'delta'")
         if not 0.0 <= self.still_structure_prob <= 1.0:
             raise ValueError(f"still_structure_prob={self.still_structure_prob} must lie in [0, 1]")
         if self.logvar_min >= self.logvar_max:
@@ -184,14 +184,14 @@ class WanConfig:
         sample_posterior: in training mode ``forward`` decodes a posterior sample.
     """
 
-    image_size: int = 64
-    num_frames: int = 17
-    base_dim: int = 8
-    z_dim: int = 4
-    dim_mult: tuple[int, ...] = (1, 2, 4, 4)
-    num_res_blocks: int = 1
-    temporal_downsample: tuple[bool, ...] = (False, True, True)
-    sample_posterior: bool = True
+    image_size: int
+    num_frames: int
+    base_dim: int
+    z_dim: int
+    dim_mult: tuple[int, ...]
+    num_res_blocks: int
+    temporal_downsample: tuple[bool, ...]
+    sample_posterior: bool
 
     def __post_init__(self) -> None:
         self.dim_mult = tuple(int(m) for m in self.dim_mult)
@@ -255,18 +255,18 @@ class VAELossConfig:
             moving parts.
     """
 
-    rec_loss: str = "l1"
-    perceptual_weight: float = 0.0
-    lpips_vgg_path: str | None = None
-    lpips_lin_path: str | None = None
-    gan_weight: float = 0.0
-    disc_start: int = 0
-    disc_layers: int = 3
-    disc_channels: int = 64
-    adaptive_weight_max: float = 1e4
-    adaptive_weight_eps: float = 1e-4
-    kl_weight: float = 1e-6
-    motion_weight: float = 0.0
+    rec_loss: str
+    perceptual_weight: float
+    lpips_vgg_path: str | None
+    lpips_lin_path: str | None
+    gan_weight: float
+    disc_start: int
+    disc_layers: int
+    disc_channels: int
+    adaptive_weight_max: float
+    adaptive_weight_eps: float
+    kl_weight: float
+    motion_weight: float
 
     def __post_init__(self) -> None:
         if self.rec_loss not in ("l1", "l2"):

@@ -189,7 +189,7 @@ class LatentMotionExtractor(Pretrained, nn.Module):
     """The LME: ``encode`` / ``decode`` / part-wise decoding / cross-reconstruction.
 
     Parameters:
-        config: an :class:`LMEConfig` (sizes per preset: ``model.vidtwin`` in ``conf/preset/*.yaml``).
+        config: an :class:`LMEConfig` (sizes per preset: ``vidtwin`` in ``conf/model/lme/<preset>.yaml``).
     """
 
     config_class = LMEConfig
@@ -226,7 +226,7 @@ class LatentMotionExtractor(Pretrained, nn.Module):
             still = clip[still_structure, :, :1].expand(-1, -1, clip.shape[2], -1, -1)
             z_structure = z.index_put((still_structure,), self.encoder(still))
         post_s = self.structure.encode(z_structure)
-        post_h, post_w = self.motion.encode(z - z[:, :, :1] if self.config.motion_source == "delta" else z)
+        post_h, post_w = self.motion.encode(z)
         pick = (lambda p: p.sample(generator)) if sample else (lambda p: p.mean)
         return LMEEncoding(pick(post_s), pick(post_h), pick(post_w), post_s, post_h, post_w)
 

@@ -69,7 +69,7 @@ class WanVAE(Pretrained, nn.Module):
     """``encode`` (clip -> latent), ``z`` (latent -> flat (B, D)), ``decode``, ``forward``.
 
     Parameters:
-        config: a :class:`WanConfig` (sizes per preset: ``model.wan`` in ``conf/preset/*.yaml``).
+        config: a :class:`WanConfig` (sizes per preset: ``wan`` in ``conf/model/lme/<preset>.yaml``).
         vae: an already built ``AutoencoderKLWan`` matching ``config`` (``from_diffusers``);
             ``None`` builds a randomly initialised one from ``config``.
     """

@@ -21,14 +21,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
+from cowvla.models.pretrained import ANY_VALUE
 from cowvla.tokenizers.vocab import VocabLayout
 
 # Loss group ids used in ``batch["loss_groups"]``: the index in this tuple. 0 = unsupervised.
 LOSS_GROUPS = ("none", "visual_first", "visual_future", "action", "latent_action")
 ARCHS = ("llama", "qwen2")
 DTYPES = ("float32", "bfloat16", "float16", "auto")
-VISUAL_FEATURES = ("none", "conv", "keypoints")
+VISUAL_FEATURES = ("none", "conv")
 
 
 def loss_group_id(name: str) -> int:
@@ -118,23 +120,24 @@ class VLAConfig:
             image) to every visual token. Rotary positions only enter attention scores, so
             without it a visual token's hidden state does not say where in the frame it is;
             a policy that must head for an object needs exactly that. The paper is silent;
-            the small presets turn it on (docs/reference.md, "Choices where the paper is silent").
+            the small presets turn it on (docs/reference.md, "Choices where the paper is silent"),
+            ``paper`` off.
         image_tokens: visual tokens per image (the VQ grid); set by the stage from the
             tokenizer, needed when ``cell_embedding`` is on.
         visual_features: ``"none"`` (the paper: VQ ids only) or ``"conv"``: a convolutional
             stem adds a continuous feature of its cell to every visual token of an observed
-            image (see `visual_features.ConvStem`); ``"keypoints"``: the same stem plus
-            spatial-softmax keypoints of the image added to each of its cells.
+            image (see `visual_features.ConvStem`).
         visual_feature_width: channels of the stem's first convolution.
-        visual_keypoints: keypoints per image with ``visual_features="keypoints"``.
-        visual_film: the instruction FiLMs the stem (the mean embedding of the prompt's text
-            tokens scales and shifts its last feature map); needs ``visual_features != "none"``.
         image_size: input frame size, needed with ``visual_features="conv"``.
         chunk_dim: values of one action chunk (l_a × A); with ``chunk_weight > 0`` an MLP on
             the final hidden state at every ``boa`` regresses its chunk's continuous actions.
             Set by the co-fine-tuning stage; 0 builds no chunk head.
         chunk_weight: weight of that head's mean L1 error (0: off, as in the paper).
     """
+
+    # Fields earlier versions saved (see `cowvla.models.pretrained`): the stem's keypoints and
+    # its instruction FiLM, switches that are gone.
+    RETIRED: ClassVar[dict[str, Any]] = {"visual_keypoints": ANY_VALUE, "visual_film": False}
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
     latent_dim: int = 64
@@ -145,12 +148,10 @@ class VLAConfig:
     group_weights: dict[str, float] = field(
         default_factory=lambda: {"visual_first": 1.0, "visual_future": 1.0}
     )
-    cell_embedding: bool = False
+    cell_embedding: bool = True
     image_tokens: int = 0
     visual_features: str = "none"
-    visual_feature_width: int = 32
-    visual_keypoints: int = 32
-    visual_film: bool = False
+    visual_feature_width: int = 16
     image_size: int = 0
     chunk_dim: int = 0
     chunk_weight: float = 0.0
@@ -171,8 +172,6 @@ class VLAConfig:
             raise ValueError(f"latent_head_depth must be >= 1, got {self.latent_head_depth}")
         if self.visual_features not in VISUAL_FEATURES:
             raise ValueError(f"visual_features must be one of {VISUAL_FEATURES}, got {self.visual_features!r}")
-        if self.visual_film and self.visual_features == "none":
-            raise ValueError("visual_film needs a visual stem to condition, got visual_features='none'")
 
 
 def paper_layout() -> VocabLayout:

@@ -175,9 +175,7 @@ class VLADecoder(Pretrained, nn.Module):
             if grid * grid != config.image_tokens or config.image_size < 1:
                 raise ValueError(f"visual_features={config.visual_features} needs a square VQ grid and image_size >= 1, got "
                                  f"image_tokens={config.image_tokens}, image_size={config.image_size}")
-            keypoints = config.visual_keypoints if config.visual_features == "keypoints" else 0
-            self.visual_stem = ConvStem(config.image_size, grid, config.visual_feature_width, hidden,
-                                        keypoints=keypoints, film_dim=hidden if config.visual_film else 0).to(dtype)
+            self.visual_stem = ConvStem(config.image_size, grid, config.visual_feature_width, hidden).to(dtype)
 
     # Building blocks (also used by `generation`) ------------------------------------------
     @property
@@ -213,21 +211,15 @@ class VLADecoder(Pretrained, nn.Module):
             cells = self.cell_embedding(count % self.config.image_tokens)  # (B, L, H)
             embeds = embeds + cells * is_visual.unsqueeze(-1)
         if use_stem:
-            embeds = embeds + self._image_features(images, image_mask, count, is_visual, input_ids, embeds)
+            embeds = embeds + self._image_features(images, image_mask, count, is_visual)
         return embeds
 
-    def _image_features(self, images, image_mask, count, is_visual, input_ids, embeds) -> torch.Tensor:
+    def _image_features(self, images, image_mask, count, is_visual) -> torch.Tensor:
         """``(B, L, H)``: the stem feature of each visual token's cell, zero where none applies."""
         B, K = images.shape[:2]
         T = self.config.image_tokens
-        condition = None
-        if self.config.visual_film:  # the instruction: mean embedding of the sequence's text tokens
-            text = self.layout.ranges["text"]
-            is_text = ((input_ids >= text.start) & (input_ids < text.stop)).unsqueeze(-1).to(embeds.dtype)
-            instruction = (embeds * is_text).sum(1) / is_text.sum(1).clamp(min=1)  # (B, H)
-            condition = instruction.repeat_interleave(K, dim=0)  # one per image, as images.flatten(0, 1)
         frames = images.flatten(0, 1).to(self.motion_query.dtype)
-        feats = self.visual_stem(frames, condition).reshape(B, K * T, -1)
+        feats = self.visual_stem(frames).reshape(B, K * T, -1)
         if image_mask is None:
             image_mask = torch.ones(B, K, dtype=torch.bool, device=images.device)
         image = count // T  # (B, L) which image of the sequence a visual token belongs to

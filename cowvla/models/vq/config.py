@@ -1,6 +1,6 @@
 """Configuration of the visual tokenizer (a VQGAN-style ``diffusers.VQModel``).
 
-Its sizes per preset live in ``conf/preset/*.yaml`` (``model.vq``):
+Its sizes per preset live in ``conf/model/vq/<preset>.yaml`` (``model.vq``):
 
 | preset | image | downsampling | grid | tokens/frame | codebook |
 |---|---|---|---|---|---|
