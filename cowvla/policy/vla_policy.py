@@ -18,6 +18,7 @@ import torch
 
 from cowvla.data.frames import to_tensor
 from cowvla.benchmarks import Observation, TaskSpec
+from cowvla.evaluation.policies import OpenLoopChunks
 from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.generation import generate_action_chunks
 from cowvla.models.vla.sequences import build_action_prompt
@@ -26,7 +27,7 @@ from cowvla.tokenizers.fast import FastTokenizer
 from cowvla.tokenizers.text import TextIds
 
 
-class VLAPolicy:
+class VLAPolicy(OpenLoopChunks):
     """Policy over a co-fine-tuned decoder and the tokenizers it was trained with.
 
     Parameters:
@@ -61,7 +62,7 @@ class VLAPolicy:
         self.keyframes = [deque(maxlen=self.n_keyframes) for _ in tasks]
         self.executed = [deque(maxlen=self.n_keyframes) for _ in tasks]
         self.keyframe_images: deque[torch.Tensor] = deque(maxlen=self.n_keyframes)  # (B, V, 3, H, W) each
-        self.queue = np.zeros((len(tasks), 0, self.fast.action_dim), dtype=np.float32)
+        self.clear_chunk()
 
     @torch.no_grad()
     def keyframe_ids(self, images: np.ndarray) -> np.ndarray:
@@ -71,7 +72,8 @@ class VLAPolicy:
         return ids.reshape(*images.shape[:-3], -1)
 
     @torch.no_grad()
-    def _decide(self, obs: Observation) -> None:
+    def act_chunk(self, obs: Observation) -> np.ndarray:
+        """``(B, l_a, A)``: every environment's next chunk, decided together on ``obs``."""
         views = self.frames(obs)  # (B, V, H, W, 3)
         ids = self.keyframe_ids(views)  # (B, V, t)
         # All environments of a batch decide together, so their windows hold the same number of keyframes.
@@ -92,13 +94,7 @@ class VLAPolicy:
                                      images=images)
         for b, chunk in enumerate(out.local_ids):
             self.executed[b].append(np.asarray(chunk, dtype=np.int64))
-        self.queue = np.clip(self.fast.decode(out.local_ids, strict=False), -1.0, 1.0).astype(np.float32)
-
-    def act(self, obs: Observation) -> np.ndarray:
-        if self.queue.shape[1] == 0:
-            self._decide(obs)
-        action, self.queue = self.queue[:, 0], self.queue[:, 1:]
-        return action
+        return np.clip(self.fast.decode(out.local_ids, strict=False), -1.0, 1.0).astype(np.float32)
 
     def reset_decode_stats(self) -> None:
         """Start counting chunks and repairs afresh (they accumulate over every batch until then)."""
