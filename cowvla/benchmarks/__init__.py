@@ -1,10 +1,10 @@
 """Benchmarks behind one contract (`cowvla.benchmarks.base.Benchmark`), chosen by ``benchmark.kind``.
 
-    bench = get_benchmark(cfg.benchmark)     # tabletop | libero
+    bench = get_benchmark(cfg.benchmark)     # tabletop | libero | metaworld
     env = bench.make_env(bench.tasks(["goal"]), image_size=64)
 
 Each benchmark's module is imported on first use, so a benchmark whose simulator is an optional
-extra (LIBERO) costs nothing until it is asked for.
+extra (LIBERO, Meta-World) costs nothing until it is asked for.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from cowvla.errors import UserError
 
 # benchmark.kind -> "module:class"
 BENCHMARKS = {"tabletop": "cowvla.benchmarks.tabletop:TabletopBenchmark",
-              "libero": "cowvla.benchmarks.libero:LiberoBenchmark"}
+              "libero": "cowvla.benchmarks.libero:LiberoBenchmark",
+              "metaworld": "cowvla.benchmarks.metaworld:MetaWorldBenchmark"}
 
 
 def benchmark_class(kind: str) -> type[Benchmark]:

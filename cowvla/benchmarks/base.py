@@ -18,31 +18,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from cowvla.data.episode import Episode
+from cowvla.envs.task import TaskSpec
 
 INITIAL_STATE_SPLITS = ("eval", "validation")
-
-
-@dataclass(frozen=True)
-class TaskSpec:
-    """A benchmark task as policies and datasets see it.
-
-    Parameters:
-        suite: the suite name (``spatial``/``object``/``goal``/``long``, or a benchmark's own).
-        index: position in its suite.
-        name: short stable snake-case name.
-        instruction: the canonical instruction.
-        paraphrases: alternative wordings of the instruction (may be empty).
-        max_steps: step limit of an episode.
-        global_index: unique across the benchmark's tasks (the dataset's task id).
-    """
-
-    suite: str
-    index: int
-    name: str
-    instruction: str
-    paraphrases: tuple[str, ...]
-    max_steps: int
-    global_index: int
 
 
 class Observation(Protocol):
@@ -50,6 +28,10 @@ class Observation(Protocol):
 
     image: np.ndarray  # (B, H, W, 3) uint8, the first camera view
     step: np.ndarray  # (B,) int, steps taken in the current episode
+
+    def main_views(self, members: Sequence[int]) -> np.ndarray:
+        """``(len(members), H, W, 3)``: the first view of some members (a lazily rendered
+        observation renders only them)."""
 
 
 class VecEnv(Protocol):
@@ -87,6 +69,7 @@ class TrainingData:
     fps: int
     metrics: dict[str, float] = field(default_factory=dict)
     robot_type: str = "cowvla_tabletop"
+    state_names: list[str] | None = None  # names of observation.state's dimensions (None: the writer's default)
 
 
 class Benchmark(ABC):
@@ -109,6 +92,11 @@ class Benchmark(ABC):
     @classmethod
     def check_config(cls, cfg: Any) -> None:
         """Raise `UserError` naming the key when the whole config asks what this benchmark cannot do."""
+
+    @classmethod
+    def suite_sizes(cls, cfg: Any) -> dict[str, int]:
+        """Suite name -> number of tasks, for the config's checks of suite names and task indices."""
+        return {name: 10 for name in cls.suites}
 
     def simulator_missing(self) -> str | None:
         """Why this benchmark's environments cannot run here (a missing optional package), or None."""
@@ -134,6 +122,15 @@ class Benchmark(ABC):
     def training_data(self, cfg: Any, progress: bool = True) -> TrainingData:
         """The training splits, generated or read from the files the config names (the whole config:
         an imported benchmark reads ``data.source``)."""
+
+    def scripted_policy(self, seed: int):
+        """The benchmark's scripted expert as an evaluation policy (privileged: `bind` hands it the environment)."""
+        raise NotImplementedError(f"benchmark {self.name} has no scripted expert")
+
+    def expert_lookahead(self):
+        """``(env, steps) -> (B, steps, action_dim)``: the expert's next steps from the environment's
+        current state, the state left as it was (`ExpertChunkPolicy`); None: the tabletop expert."""
+        return None
 
     def frames(self, obs: Observation) -> np.ndarray:
         """``(B, V, H, W, 3)`` uint8: the policy's camera views of a batched observation."""

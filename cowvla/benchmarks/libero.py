@@ -3,9 +3,9 @@
 Suites ``spatial``/``object``/``goal``/``long`` are LIBERO's ``libero_spatial``,
 ``libero_object``, ``libero_goal`` and ``libero_10``, ten tasks each. Two camera views,
 third-person (``agentview``) then wrist (``wrist``); robosuite renders both upside down, so
-every frame, recorded or live, goes through `upright` (one function, used by the importer and
-the evaluator). Actions are 7-D: end-effector delta position and rotation in [-1, 1] and the
-gripper, LIBERO's sign: -1 opens, +1 closes. Proprioception is the end-effector position and
+every frame, recorded or live, goes through one function (`libero_format.upright`). Actions
+are 7-D: end-effector delta position and rotation in [-1, 1] and the gripper, LIBERO's sign:
+-1 opens, +1 closes. Proprioception is the end-effector position and
 the two gripper finger positions. Training data is a dataset made by ``cowvla data import
 libero`` (``data.source``); the simulator is the optional ``libero`` package
 (``pip install -e .[libero]``, rendering on the CPU with ``MUJOCO_GL=osmesa``).
@@ -15,60 +15,16 @@ from __future__ import annotations
 
 import importlib.util
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from cowvla.benchmarks.base import Benchmark, TaskSpec, TrainingData
+from cowvla.benchmarks.libero_format import ACTION_DIM, GRIPPER_OPEN, LIBERO_SUITES, SUITES, VIEWS
 from cowvla.errors import UserError
 
-SUITES = ("spatial", "object", "goal", "long")
-LIBERO_SUITES = {"spatial": "libero_spatial", "object": "libero_object", "goal": "libero_goal", "long": "libero_10"}
-VIEWS = ("agentview", "wrist")
-ACTION_DIM = 7
-GRIPPER_OPEN = -1.0
-FPS = 20  # LIBERO's control frequency
-STATE_NAMES = ["ee_x", "ee_y", "ee_z", "gripper_left", "gripper_right"]
 INSTALL_HINT = "pip install -e .[libero] and make libero-deps (MUJOCO_GL=osmesa needs Debian's libosmesa6)"
-
-
-@dataclass
-class LiberoObservation:
-    """What a policy sees of a batch of LIBERO environments.
-
-    Parameters:
-        image: ``(B, H, W, 3)`` uint8 third-person view, upright, resized.
-        wrist_image: ``(B, H, W, 3)`` uint8 wrist view, likewise.
-        state: ``(B, 5)`` float32 end-effector position and the two gripper finger positions.
-        step: ``(B,)`` int, policy steps taken in the current episode (the settling wait not counted).
-    """
-
-    image: np.ndarray
-    wrist_image: np.ndarray
-    state: np.ndarray
-    step: np.ndarray
-
-
-def upright(frames: np.ndarray) -> np.ndarray:
-    """Rotate ``(..., H, W, 3)`` frames by 180°: robosuite's offscreen renders come out upside down."""
-    return np.ascontiguousarray(frames[..., ::-1, ::-1, :])
-
-
-def resize(frames: np.ndarray, image_size: int) -> np.ndarray:
-    """``(T, H, W, 3)`` uint8 -> ``(T, image_size, image_size, 3)`` (area filter when shrinking)."""
-    if frames.shape[1:3] == (image_size, image_size):
-        return frames
-    shrink = image_size < frames.shape[1]
-    method = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
-    return np.stack([cv2.resize(f, (image_size, image_size), interpolation=method) for f in frames])
-
-
-def suite_of(libero_suite: str) -> str:
-    """Our suite name for a LIBERO suite folder name (``libero_10`` -> ``long``); others unchanged."""
-    return {v: k for k, v in LIBERO_SUITES.items()}.get(libero_suite, libero_suite)
 
 
 class LiberoBenchmark(Benchmark):
@@ -106,7 +62,7 @@ class LiberoBenchmark(Benchmark):
         missing = sorted(set(SUITES) - set(bench.max_steps or {}))
         if missing:
             raise UserError(f"benchmark.max_steps: no step limit for suites {missing}; expected one per suite of {list(SUITES)}")
-        if bench.settle_steps is None or bench.settle_steps < 0:
+        if bench.settle_steps is None:
             raise UserError(f"benchmark.settle_steps={bench.settle_steps}: expected a number of no-op steps >= 0")
         source = cfg.data.source
         if source is not None and not (Path(source) / "meta" / "info.json").is_file():
@@ -159,7 +115,7 @@ class LiberoBenchmark(Benchmark):
         return np.stack([obs.image, *([obs.wrist_image] if "wrist" in self.views else [])], axis=1)
 
     def training_data(self, cfg: Any, progress: bool = True) -> TrainingData:
-        from cowvla.data.libero_hdf5 import imported_splits
+        from cowvla.benchmarks.libero_import import imported_splits
 
         if cfg.data.source is None:
             raise UserError(f"benchmark={cfg.benchmark.name}: data.source is null; expected a dataset made by "

@@ -5,7 +5,8 @@ Imported only when a LIBERO environment, task list or initial state is asked for
 without a GPU, MuJoCo renders through OSMesa (``MUJOCO_GL=osmesa``, set here unless already set;
 Debian's ``libosmesa6``, ``make libero-deps``). The batch is a loop of single environments —
 robosuite steps one scene at a time — each rendering both cameras at LIBERO's 128 px; frames go
-through the importer's `upright` and `resize`, so live frames match the training frames.
+through `libero_format`'s `upright` and `resize`, as the recorded ones do, so live frames match
+the training frames.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 import numpy as np  # noqa: E402
 
-from cowvla.benchmarks.base import TaskSpec  # noqa: E402
-from cowvla.benchmarks.libero import GRIPPER_OPEN, LiberoObservation, resize, upright  # noqa: E402
+from cowvla.benchmarks.libero_format import GRIPPER_OPEN, LiberoObservation, resize, upright  # noqa: E402
+from cowvla.envs.task import TaskSpec  # noqa: E402
 
 RENDER_SIZE = 128  # LIBERO's own camera size: the demo files' frames
 CAMERAS = {"agentview": "agentview_image", "wrist": "robot0_eye_in_hand_image"}

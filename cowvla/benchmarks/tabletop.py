@@ -92,7 +92,6 @@ class TabletopBenchmark(Benchmark):
         bench = cfg.benchmark
         _check(bench.image_size in RENDER_SIZES,
                f"benchmark.image_size={bench.image_size}: the renderer makes 32..256 in steps of 32 (and 48)")
-        _check(0.0 <= bench.clutter <= 1.0, f"benchmark.clutter={bench.clutter}: expected 0 (plain table) .. 1 (full clutter)")
         _check(cfg.data.source is None, f"data.source={cfg.data.source}: the tabletop world generates its data; "
                                         "expected null (an imported dataset goes with benchmark=libero_*)")
 
@@ -108,6 +107,11 @@ class TabletopBenchmark(Benchmark):
 
     def idle_action(self) -> np.ndarray:
         return STOP_ACTION.copy()
+
+    def scripted_policy(self, seed: int):
+        from cowvla.envs.tabletop.scripted_policy import ScriptedPolicy
+
+        return ScriptedPolicy(seed=seed)
 
     def training_data(self, cfg: Any, progress: bool = True) -> TrainingData:
         bench = cfg.benchmark

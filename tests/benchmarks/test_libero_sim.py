@@ -13,8 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cowvla.benchmarks.libero import LiberoBenchmark, upright
+from cowvla.benchmarks.libero import LiberoBenchmark
+from cowvla.benchmarks.libero_format import upright
 from cowvla.evaluation import RandomPolicy, evaluate
+from tests.conftest import SMOKE
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(importlib.util.find_spec("libero") is None,
@@ -65,11 +67,11 @@ def test_cowvla_eval_runs_a_trained_checkpoint_in_the_simulator(tmp_path: Path, 
     from cowvla.cli import main
     from cowvla.config.compose import compose
     from cowvla.stages.pipeline import run_pipeline
-    from tests.data.libero_files import write_libero_file
+    from tests.benchmarks.libero_files import write_libero_file
 
     write_libero_file(tmp_path / "in", "pick up the black bowl and place it on the plate", demos=(0, 1), steps=40)
     assert main(["data", "import", "libero", str(tmp_path / "in"), "--out", str(tmp_path / "ds")]) == 0
-    common = ["benchmark=libero_spatial", "preset=smoke", "device=cpu", "tracker=none", f"paths.root={tmp_path / 'out'}"]
+    common = [*SMOKE, "benchmark=libero_spatial", f"paths.root={tmp_path / 'out'}"]
     cfg = compose([*common, f"data.source={tmp_path / 'ds'}", "+ablation=motion_cot", "finetune.curve_every=0"])
     checkpoint = run_pipeline(cfg, target="finetune")["finetune"].artifact.path
     assert main(["eval", *common, f"checkpoint={checkpoint}", "eval.suites=[spatial]", "eval.episodes_per_task=1", "eval.n_videos=1",
