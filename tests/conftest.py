@@ -12,6 +12,9 @@ import torch
 
 REPO = Path(__file__).resolve().parents[1]
 
+# What every smoke run starts from: the tiny preset, no tracker, the CPU. Tests add their own overrides.
+SMOKE = ("preset=smoke", "tracker=none", "device=cpu")
+
 # Two cores on CI: one torch thread per test process keeps runs deterministic and fair.
 torch.set_num_threads(1)
 os.environ.setdefault("WANDB_SILENT", "true")
@@ -20,7 +23,7 @@ os.environ.setdefault("WANDB_SILENT", "true")
 @pytest.fixture
 def smoke_overrides(tmp_path: Path) -> list[str]:
     """Overrides that put every artifact and run of a test under its own tmp dir."""
-    return ["preset=smoke", f"paths.root={tmp_path}", "tracker=none", "device=cpu"]
+    return [*SMOKE, f"paths.root={tmp_path}"]
 
 
 def run_cli(*args: str, cwd: Path | None = None, timeout: float = 600, env: dict | None = None) -> subprocess.CompletedProcess:

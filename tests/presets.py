@@ -1,4 +1,5 @@
-"""Model configs for unit tests, read from ``conf/preset/*.yaml``: the one place model sizes live.
+"""Model configs for unit tests, read from the composed presets (``conf/model/<family>/<preset>.yaml``):
+the one place model sizes live.
 
 ``lme_config("smoke", num_frames=8)`` is ``model.vidtwin`` of the smoke preset, with overrides.
 Keys the pipeline derives from other stages (the latent size the decoder regresses, the VQ grid

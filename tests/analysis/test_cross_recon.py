@@ -2,7 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.cross_recon import (
+from cowvla._analysis.cross_recon import (
     analyze_cross_recon,
     dilate,
     estimate_trajectory,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from analysis.data_efficiency import average_success, plot_data_efficiency
-from analysis.tables import wilson_interval
+from cowvla._analysis.data_efficiency import average_success, plot_data_efficiency
+from cowvla._analysis.tables import wilson_interval
 
 
 def _long() -> pd.DataFrame:

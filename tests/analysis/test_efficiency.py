@@ -1,7 +1,7 @@
 import pandas as pd
 import pytest
 
-from analysis.efficiency import pareto_front, plot_efficiency
+from cowvla._analysis.efficiency import pareto_front, plot_efficiency
 
 # shaped like Fig. 6: UniVLA slowest and largest, LAPA fastest but weakest
 RUNS = pd.DataFrame(

@@ -2,7 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.motion_clusters import (
+from cowvla._analysis.motion_clusters import (
     accumulate_deltas,
     cluster_motion,
     cluster_purity,

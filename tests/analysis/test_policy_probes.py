@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from analysis.policy_probes import TARGETS, ProbeStates, decision_states, fit_probes, one_hot, plot_probes
+from cowvla._analysis.policy_probes import TARGETS, ProbeStates, decision_states, fit_probes, one_hot, plot_probes
 from cowvla.models.vla import VLADecoder
 from cowvla.models.vq.model import VisualTokenizer
 from cowvla.policy.vla_policy import VLAPolicy

@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.future_frames import change_ratio, plot_future_frames
-from analysis.sm_recon import plot_sm_recon
+from cowvla._analysis.future_frames import change_ratio, plot_future_frames
+from cowvla._analysis.sm_recon import plot_sm_recon
 
 
 def noisy(clip, scale, rng):

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.sensitivity import best_setting, plot_sensitivity, sensitivity_curves, suite_means
+from cowvla._analysis.sensitivity import best_setting, plot_sensitivity, sensitivity_curves, suite_means
 
 SUITES = ["spatial", "object", "goal", "long"]
 

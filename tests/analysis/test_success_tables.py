@@ -1,7 +1,7 @@
 import pandas as pd
 import pytest
 
-from analysis.tables import best_mask, format_cells, success_table, to_latex, to_markdown, wilson_interval, write_table
+from cowvla._analysis.tables import best_mask, format_cells, success_table, to_latex, to_markdown, wilson_interval, write_table
 
 
 def long_results():
@@ -103,7 +103,7 @@ def measures_long():
 
 
 def test_measures_pool_suites_by_episodes_and_grasps_by_counts(tmp_path):
-    from analysis.tables import measures_markdown, measures_table, write_measures
+    from cowvla._analysis.tables import measures_markdown, measures_table, write_measures
 
     table = measures_table(measures_long(), ["variant"]).set_index("variant")
     se = ((100 * 0.1 / 1.96) ** 2 + (100 * 0.08 / 1.96) ** 2) ** 0.5 / 200
@@ -125,7 +125,7 @@ def test_measures_pool_suites_by_episodes_and_grasps_by_counts(tmp_path):
 
 
 def test_seed_spread_takes_each_seeds_pooled_rate_and_skips_single_seed_rows(tmp_path):
-    from analysis.tables import seed_spread_markdown, seed_spread_table, write_seed_spread
+    from cowvla._analysis.tables import seed_spread_markdown, seed_spread_table, write_seed_spread
 
     long = pd.DataFrame(
         [

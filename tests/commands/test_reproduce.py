@@ -7,14 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import run_cli
+from tests.conftest import SMOKE, run_cli
 
 pytestmark = pytest.mark.slow
-SMOKE = ["preset=smoke", "tracker=none", "device=cpu", "eval.episodes_per_task=1", "eval.n_videos=0"]
+QUICK_EVAL = [*SMOKE, "eval.episodes_per_task=1", "eval.n_videos=0"]
 
 
 def test_two_seeds_from_empty_roots_then_a_rerun_resumes_them(tmp_path: Path):
-    first = run_cli("reproduce", "--seeds", "0,1", *SMOKE, f"paths.root={tmp_path}", timeout=900)
+    first = run_cli("reproduce", "--seeds", "0,1", *QUICK_EVAL, f"paths.root={tmp_path}", timeout=900)
     assert first.returncode == 0, first.stderr[-3000:]
     record = json.loads((tmp_path / "reproduce" / "reproduce.json").read_text())
     runs = record["runs"]
@@ -31,7 +31,7 @@ def test_two_seeds_from_empty_roots_then_a_rerun_resumes_them(tmp_path: Path):
     assert printed[-2].startswith("mean ± std over 2 seed(s): fixed ") and record["row"][-1] == printed[-2]
     assert f"{sum(fixed) / 2:.3f}" in printed[-2]
 
-    again = run_cli("reproduce", "--seeds", "0,1", *SMOKE, f"paths.root={tmp_path}", timeout=600)
+    again = run_cli("reproduce", "--seeds", "0,1", *QUICK_EVAL, f"paths.root={tmp_path}", timeout=600)
     assert again.returncode == 0, again.stderr[-3000:]
     rerun = json.loads((tmp_path / "reproduce" / "reproduce.json").read_text())["runs"]
     assert all(set(r["reused"]) == set(r["stage_seconds"]) for r in rerun)  # resumed: every stage reused

@@ -1,9 +1,12 @@
-"""``cowvla dashboard`` and ``cowvla report`` on a real smoke sweep's runs, and their bad input.
+"""``cowvla dashboard`` and ``cowvla report`` on real runs, and their bad input.
 
-Slow tier: one real two-run smoke sweep (``lambda_grid --only 0,1``) and an efficiency analysis
-in its group; the W&B definitions must name only metrics, media and tables that those runs'
-files hold, and round-trip through wandb-workspaces' own model; the HTML report is opened in
-headless Chromium (the Debian package, `make system-deps`).
+Default tier: an experiment with no sweep (the expert and a random policy scored, as `cowvla
+train` scores its baselines): its definitions are written, its rows name their policy, and a
+moved output root keeps its report's media. Slow tier: one real two-run smoke sweep
+(``lambda_grid --only 0,1``) and an efficiency analysis in its group; the W&B definitions must
+name only metrics, media and tables that those runs' files hold, and round-trip through
+wandb-workspaces' own model; the HTML reports of the sweep and of a smoke `cowvla train` are
+opened in headless Chromium (the Debian package, `make system-deps`).
 """
 
 from __future__ import annotations
@@ -18,13 +21,17 @@ import pytest
 import wandb_workspaces.reports.v2 as wr
 from omegaconf import OmegaConf
 
+from cowvla.cli import main
 from cowvla.commands.dashboard import run as dashboard_command
 from cowvla.commands.report import run as report_command
+from cowvla.config.compose import compose
 from cowvla.dashboards.definitions import read_definition, wire_model
+from cowvla.dashboards.group_runs import load_group
+from cowvla.dashboards.html_report import results_table
 from cowvla.errors import UserError
-from tests.conftest import run_cli
+from tests.conftest import SMOKE, run_cli
 
-SMOKE = ["preset=smoke", "tracker=none", "device=cpu", "eval.episodes_per_task=1"]
+ONE_EPISODE = [*SMOKE, "eval.episodes_per_task=1"]
 
 
 # --- bad input, fast --------------------------------------------------------------------------
@@ -46,12 +53,50 @@ def test_push_of_a_file_that_is_no_definition_names_the_file(tmp_path):
         dashboard_command(["--push", str(junk)])
 
 
+# --- an experiment without a sweep --------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def plain_experiment(tmp_path_factory) -> Path:
+    """Group ``default``: the scripted expert (one rollout video) and a random policy, evaluated."""
+    root = tmp_path_factory.mktemp("experiment")
+    for policy, videos in (("scripted", 1), ("random", 0)):
+        assert main(["eval", f"policy={policy}", f"eval.n_videos={videos}", *ONE_EPISODE, f"paths.root={root}"]) == 0
+    return root
+
+
+def test_dashboard_of_an_experiment_without_a_sweep_writes_its_definitions(plain_experiment, capsys):
+    assert dashboard_command(["default", f"paths.root={plain_experiment}", *ONE_EPISODE]) == 0
+    out = plain_experiment / "dashboards" / "default"
+    assert f"workspace: {out / 'default_workspace.json'}" in capsys.readouterr().out
+    envelope, workspace = read_definition(out / "default_workspace.json")
+    assert envelope["group"] == "default" and workspace.name == "default (experiment)"
+    assert read_definition(out / "default_report.json")[0]["kind"] == "report"
+
+
+def test_an_experiments_rows_name_their_policy(plain_experiment):
+    group = load_group(compose([f"paths.root={plain_experiment}", *ONE_EPISODE]), "default")
+    assert [group.row_label(run)["eval.policy"] for run in group.of_stage("eval")] == ["scripted", "random"]
+    table = results_table(group)
+    assert "<th>eval.policy</th>" in table and "<td>scripted</td>" in table and "<td>random</td>" in table
+
+
+def test_a_moved_root_keeps_its_reports_media(plain_experiment, tmp_path, capsys):
+    moved = tmp_path / "moved"
+    shutil.copytree(plain_experiment, moved)
+    group = load_group(compose([f"paths.root={moved}", *ONE_EPISODE]), "default")
+    videos = [path for run in group.of_stage("eval") for _, path in group.media[run]]
+    assert len(videos) == 1 and videos[0].is_file() and videos[0].is_relative_to(moved)
+    assert report_command(["default", f"paths.root={moved}", *ONE_EPISODE]) == 0
+    page = (moved / "reports" / "default.html").read_text()
+    assert page.count('<video controls loop width="192" src="data:video/mp4;base64,') == 1
+
+
 # --- a real smoke sweep, slow -----------------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def smoke_sweep(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("dashboards")
-    common = [*SMOKE, f"paths.root={root}"]
+    common = [*ONE_EPISODE, f"paths.root={root}"]
     swept = run_cli("sweep", "lambda_grid", "-m", "--only", "0,1", *common, timeout=600)
     assert swept.returncode == 0, swept.stdout[-3000:] + swept.stderr[-3000:]
     analysed = run_cli("analyze", "efficiency", "experiment=lambda_grid", "analysis.ablations=[motion_cot]", *common, timeout=300)
@@ -99,7 +144,7 @@ def _names(panel) -> list[tuple[str, str]]:
 
 @pytest.mark.slow
 def test_dashboard_definitions_name_what_the_smoke_runs_log_and_round_trip(smoke_sweep):
-    result = run_cli("dashboard", "lambda_grid", f"paths.root={smoke_sweep}", *SMOKE, timeout=300)
+    result = run_cli("dashboard", "lambda_grid", f"paths.root={smoke_sweep}", *ONE_EPISODE, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     out = smoke_sweep / "sweeps" / "lambda_grid"
     envelope, workspace = read_definition(out / "lambda_grid_workspace.json")
@@ -145,7 +190,7 @@ def _chromium(*args: str) -> subprocess.CompletedProcess:
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="no chromium on PATH; `make system-deps` installs it (CI does)")
 def test_html_report_renders_in_headless_chromium(smoke_sweep, tmp_path):
-    result = run_cli("report", "lambda_grid", f"paths.root={smoke_sweep}", *SMOKE, timeout=300)
+    result = run_cli("report", "lambda_grid", f"paths.root={smoke_sweep}", *ONE_EPISODE, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     page = smoke_sweep / "reports" / "lambda_grid.html"
     assert str(page) in result.stdout
@@ -162,3 +207,18 @@ def test_html_report_renders_in_headless_chromium(smoke_sweep, tmp_path):
     widths = [int(w) for w in re.findall(r'data-natural-width="(\d+)"', dom.stdout)]
     assert len(widths) == dom.stdout.count("<img ") >= 5 and min(widths) > 0  # no broken image
     assert dom.stdout.count("<video ") >= 1 and dom.stdout.count('<details class="run">') > 8
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="no chromium on PATH; `make system-deps` installs it (CI does)")
+def test_html_report_of_a_train_names_each_rows_policy(tmp_path):
+    trained = run_cli("train", "+ablation=motion_cot", *ONE_EPISODE, f"paths.root={tmp_path}", timeout=900)
+    assert trained.returncode == 0, trained.stdout[-3000:] + trained.stderr[-3000:]
+    assert run_cli("dashboard", "default", *ONE_EPISODE, f"paths.root={tmp_path}", timeout=300).returncode == 0
+    assert run_cli("report", "default", *ONE_EPISODE, f"paths.root={tmp_path}", timeout=300).returncode == 0
+    dom = _chromium("--dump-dom", (tmp_path / "reports" / "default.html").as_uri())
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    rows = re.findall(r'<tr class="result"><td>(.*?)</td><td>(.*?)</td>', dom.stdout)
+    assert sorted(policy for _, policy in rows) == sorted(["checkpoint", "scripted", "expert_chunks", "random",
+                                                            "state_bc", "pixel_bc"])
+    assert {ablation for ablation, _ in rows} == {"motion_cot"}

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import re
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -51,3 +55,35 @@ def test_from_pretrained_refuses_another_family(tmp_path):
     FAMILIES["lapa"]().save_pretrained(tmp_path)
     with pytest.raises(ValueError, match="holds a LAPA, not a VillaX"):
         VillaX.from_pretrained(tmp_path)
+
+
+def _edit_saved_config(folder: Path, fields: dict) -> None:
+    path = folder / CONFIG_NAME
+    saved = json.loads(path.read_text())
+    saved["config"].update(fields)
+    path.write_text(json.dumps(saved))
+
+
+# Fields that folders saved by earlier versions hold, at the values they hold there.
+RETIRED_AS_SAVED = {"lapa": {"frame_gap": 0.6}, "vla": {"visual_keypoints": 4, "visual_film": False},
+                    "vidtwin": {"motion_source": "latent"}}
+
+
+@pytest.mark.parametrize("family", list(RETIRED_AS_SAVED))
+def test_a_folder_saved_before_a_field_was_retired_still_loads(family, tmp_path):
+    torch.manual_seed(0)
+    model = FAMILIES[family]()
+    model.save_pretrained(tmp_path)
+    _edit_saved_config(tmp_path, RETIRED_AS_SAVED[family])
+    loaded = load_pretrained(tmp_path)
+    assert loaded.config == model.config
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), loaded.state_dict().values()))
+
+
+@pytest.mark.parametrize("family, setting", [("vla", {"visual_film": True}), ("vidtwin", {"motion_source": "delta"})])
+def test_a_folder_saved_with_a_setting_that_is_gone_is_refused_by_name(family, setting, tmp_path):
+    FAMILIES[family]().save_pretrained(tmp_path)
+    _edit_saved_config(tmp_path, setting)
+    (name, value), = setting.items()
+    with pytest.raises(ValueError, match=re.escape(f"{tmp_path}: saved with {name}={value!r}, a setting this version")):
+        load_pretrained(tmp_path)

@@ -34,6 +34,7 @@ from cowvla.artifacts import Artifact
 from cowvla.config.compose import compose
 from cowvla.stages.pipeline import run_pipeline
 from cowvla.stages.registry import STAGES
+from tests.conftest import SMOKE
 
 RECORD = Path(__file__).with_name("stage_fingerprints.json")
 REL_TOL, ABS_TOL = 1e-3, 1e-6
@@ -50,7 +51,7 @@ BUILDS: list[tuple[list[str], str, dict[str, str]]] = [
     (["+ablation=villa_x_style"], "lam", {"lam": "lam/villa_x"}),
     (["+ablation=wan_latent"], "lme", {"lme": "lme/wan"}),
 ]
-SMOKE = ["preset=smoke", "tracker=none", "device=cpu", "threads=1", "eval.episodes_per_task=1", "eval.n_videos=0"]
+OVERRIDES = [*SMOKE, "threads=1", "eval.episodes_per_task=1", "eval.n_videos=0"]
 
 
 def _array(values: np.ndarray) -> list:
@@ -131,7 +132,7 @@ def build_all(root: Path) -> dict[str, dict]:
     """Build every smoke stage under ``root``: fingerprint name -> {version, files}."""
     found: dict[str, dict] = {}
     for overrides, target, names in BUILDS:
-        outcomes = run_pipeline(compose([*SMOKE, f"paths.root={root}", *overrides]), target=target, log=lambda line: None)
+        outcomes = run_pipeline(compose([*OVERRIDES, f"paths.root={root}", *overrides]), target=target, log=lambda line: None)
         for node, name in names.items():
             found[name] = {"version": STAGES[node].version, "files": fingerprint(outcomes[node].artifact)}
     return found

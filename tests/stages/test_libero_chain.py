@@ -16,13 +16,14 @@ import pytest
 
 from cowvla.artifacts import Artifact
 from cowvla.benchmarks import TaskSpec, get_benchmark
-from cowvla.benchmarks.libero import LiberoObservation
+from cowvla.benchmarks.libero_format import LiberoObservation
 from cowvla.cli import main
 from cowvla.config.compose import compose
 from cowvla.stages.finetune import load_policy
 from cowvla.stages.pipeline import run_pipeline
 from cowvla.stages.vq import load_tokens
-from tests.data.libero_files import write_libero_file
+from tests.benchmarks.libero_files import write_libero_file
+from tests.conftest import SMOKE
 
 SPATIAL = "pick up the black bowl and place it on the plate"
 OBJECT = "pick up the ketchup and place it in the basket"
@@ -30,8 +31,8 @@ SIMULATOR_MISSING = get_benchmark(compose(["benchmark=libero_mixed"]).benchmark)
 
 
 def _common(root: Path) -> list[str]:
-    return ["benchmark=libero_mixed", f"data.source={root / 'ds'}", "+ablation=motion_cot", "preset=smoke",
-            "device=cpu", "tracker=none", f"paths.root={root / 'out'}", "finetune.curve_every=0"]
+    return [*SMOKE, "benchmark=libero_mixed", f"data.source={root / 'ds'}", "+ablation=motion_cot",
+            f"paths.root={root / 'out'}", "finetune.curve_every=0"]
 
 
 @pytest.fixture(scope="module")

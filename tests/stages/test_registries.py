@@ -5,9 +5,8 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
-from cowvla.config.compose import compose
+from cowvla.config.compose import compose, validate
 from cowvla.errors import UserError
-from cowvla.stages.pipeline import plan_keys
 from cowvla.stages.registry import CHOICES
 from tests.conftest import run_cli
 
@@ -17,7 +16,7 @@ def test_a_value_no_registry_implements_is_one_line(key, smoke_overrides):
     cfg = compose(smoke_overrides)
     OmegaConf.update(cfg, key, "nope")
     with pytest.raises(UserError) as info:
-        plan_keys(cfg)
+        validate(cfg)
     assert str(info.value) == f"{key}=nope: expected one of {', '.join(CHOICES[key])}"
 
 

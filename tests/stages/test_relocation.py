@@ -6,8 +6,7 @@ import json
 
 from cowvla.config.compose import compose
 from cowvla.stages.pipeline import run_pipeline
-
-SMOKE = ["preset=smoke", "tracker=none", "device=cpu"]
+from tests.conftest import SMOKE
 
 
 def test_a_moved_root_evaluates_its_finetune_checkpoint(tmp_path):

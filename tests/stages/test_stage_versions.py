@@ -22,7 +22,7 @@ RECORD = json.loads(fingerprints.RECORD.read_text())
 
 
 def _build_fast(root: Path) -> dict[str, dict]:
-    cfg = compose([*fingerprints.SMOKE, f"paths.root={root}", "+ablation=motion_cot"])
+    cfg = compose([*fingerprints.OVERRIDES, f"paths.root={root}", "+ablation=motion_cot"])
     outcomes = run_pipeline(cfg, target="fast", log=lambda line: None)
     return {node: {"version": STAGES[node].version, "files": fingerprints.fingerprint(outcomes[node].artifact)}
             for node in ("data", "fast")}
@@ -45,9 +45,9 @@ def test_a_changed_output_under_an_unchanged_version_is_caught(tmp_path: Path, m
     assert line.startswith("fast: its output changed but its VERSION (1) did not: bump VERSION in cowvla/stages/fast.py")
 
     # With the version bumped the record is what is out of date, and the key is a new one.
-    before = plan_keys(compose([*fingerprints.SMOKE, f"paths.root={tmp_path}"]), target="fast")
+    before = plan_keys(compose([*fingerprints.OVERRIDES, f"paths.root={tmp_path}"]), target="fast")
     monkeypatch.setitem(STAGES, "fast", dataclasses.replace(STAGES["fast"], version=STAGES["fast"].version + 1))
-    after = plan_keys(compose([*fingerprints.SMOKE, f"paths.root={tmp_path}"]), target="fast")
+    after = plan_keys(compose([*fingerprints.OVERRIDES, f"paths.root={tmp_path}"]), target="fast")
     assert before["data"] == after["data"] and before["fast"] != after["fast"]
     [line] = fingerprints.verdicts(recorded, {**changed, "fast": {**changed["fast"], "version": 2}})
     assert line.startswith("fast: VERSION 1 -> 2; regenerate the record")

@@ -26,11 +26,12 @@ from cowvla.stages.base import MODEL_DIR
 from cowvla.stages.pipeline import plan_keys, run_pipeline, store_for
 from cowvla.stages.vla_common import load_decoder
 from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
+from tests.conftest import SMOKE
 
 pytestmark = pytest.mark.slow
 STAGES = ("pretrain", "finetune")
 TOLERANCE = 0.01
-SMOKE = ["ablation=motion_cot", "preset=smoke", "tracker=none", "threads=1", "device=cpu"]
+MOTION_COT = [*SMOKE, "ablation=motion_cot", "threads=1"]
 
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_SILENT": "true"}
@@ -56,7 +57,7 @@ def _assert_same_curve(one: list[tuple[int, float]], two: list[tuple[int, float]
 
 
 def test_two_gloo_ranks_follow_the_one_process_loss_curve(tmp_path):
-    overrides = [*SMOKE, f"paths.root={tmp_path}"]
+    overrides = [*MOTION_COT, f"paths.root={tmp_path}"]
     single = run_pipeline(compose(overrides), target="finetune", log=lambda line: None)
     before = {s: (single[s].artifact.manifest, _losses(tmp_path, s, single[s].key)) for s in STAGES}
 
@@ -80,7 +81,7 @@ def test_two_gloo_ranks_follow_the_one_process_loss_curve(tmp_path):
 
 def test_fsdp2_ranks_follow_the_one_process_loss_curve_and_save_a_plain_decoder(tmp_path):
     # The learning curve runs on rank 0 alone, which a sharded decoder cannot (refused): off in both runs.
-    overrides = [*SMOKE, f"paths.root={tmp_path}", "finetune.curve_every=0"]
+    overrides = [*MOTION_COT, f"paths.root={tmp_path}", "finetune.curve_every=0"]
     single = run_pipeline(compose(overrides), target="finetune", log=lambda line: None)
     before = {s: (_weights(single[s].artifact.path), _losses(tmp_path, s, single[s].key)) for s in STAGES}
 
@@ -113,7 +114,7 @@ def _kill(job: subprocess.Popen) -> None:
 
 @pytest.mark.parametrize("shard", ["none", "fsdp2"])
 def test_a_killed_torchrun_job_resumes_from_its_checkpoint(tmp_path, shard):
-    overrides = [*SMOKE, f"paths.root={tmp_path}", f"perf.shard={shard}", "finetune.curve_every=0",
+    overrides = [*MOTION_COT, f"paths.root={tmp_path}", f"perf.shard={shard}", "finetune.curve_every=0",
                  "pretrain.optim.steps=12", "pretrain.optim.ckpt_every=3", "reference.rows=[]"]
     cfg = compose(overrides)
     run_pipeline(cfg, target="latents/pretrain", log=lambda line: None)  # upstream, in this process

@@ -18,6 +18,7 @@ from cowvla.errors import UserError
 from cowvla.stages.pipeline import run_pipeline
 from cowvla.training import distributed, sharding
 from cowvla.training.checkpoint import load_checkpoint, save_checkpoint
+from tests.conftest import SMOKE
 
 
 class _TiedLM(torch.nn.Module):
@@ -81,6 +82,6 @@ def test_a_sharded_model_saves_and_checkpoints_its_full_state(one_rank, tmp_path
 
 def test_fsdp2_with_the_learning_curve_is_refused_under_torchrun(monkeypatch, tmp_path):
     monkeypatch.setattr(distributed, "init", lambda device: distributed.World(rank=0, size=2))
-    cfg = compose(["preset=smoke", f"paths.root={tmp_path}", "tracker=none", "device=cpu", "perf.shard=fsdp2"])
+    cfg = compose([*SMOKE, f"paths.root={tmp_path}", "perf.shard=fsdp2"])
     with pytest.raises(UserError, match="perf.shard=fsdp2 with finetune.curve_every>0"):
         run_pipeline(cfg, target="finetune", log=lambda line: None)

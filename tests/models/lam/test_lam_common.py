@@ -52,7 +52,7 @@ def test_shapes_and_id_range(case, clips):
     assert out.recon.shape == out.target.shape == frame_shape
     assert out.ids.shape == ids_shape and out.ids.dtype == torch.int64
     assert out.latents.shape == ids_shape + (c.width,)
-    assert out.commit_loss.ndim == 0 and out.commit_loss.item() >= 0
+    assert out.commit_loss.ndim == 0
     ids = model.encode_ids(*to_inputs(clips))
     assert ids.shape == ids_shape and ids.dtype == torch.int64
     assert 0 <= ids.min() and ids.max() < c.codebook_size

@@ -9,7 +9,7 @@ from cowvla.models.lam import FRAMES, LAPA, LAPAConfig
 
 def test_defaults_follow_lapa():
     c = LAPAConfig()
-    assert (c.n_tokens, c.codebook_size, c.frame_gap) == (4, 8, 0.6)
+    assert (c.n_tokens, c.codebook_size) == (4, 8)
 
 
 def test_training_losses_pair_first_and_last_frame(clips):

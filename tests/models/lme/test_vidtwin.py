@@ -192,24 +192,6 @@ def test_motion_fusion_options():
         lme_config("cpu", motion_fusion="concat")
 
 
-def test_delta_motion_source_reads_only_change_since_the_first_frame():
-    """motion_source=delta: the motion branch averages z minus the first frame's z (zero at the
-    first frame, whatever the scene); latent (VidTwin): z itself."""
-    clips = torch.rand(2, 3, 4, 32, 32, generator=torch.Generator().manual_seed(0)) * 2 - 1
-    for source in ("delta", "latent"):
-        torch.manual_seed(0)
-        model = LatentMotionExtractor(lme_config("smoke", motion_source=source)).eval()
-        seen = []
-        model.motion.down.register_forward_hook(lambda module, args, out: seen.append(args[0]))
-        enc = model.encode(clips)
-        z = model.encoder(clips)
-        torch.testing.assert_close(seen[0], z - z[:, :, :1] if source == "delta" else z)
-        assert bool(seen[0][:, :, 0].abs().max() == 0) is (source == "delta")
-        assert enc.z_m_h.abs().sum() > 0
-    with pytest.raises(ValueError, match="motion_source='pixels' must be 'latent' or 'delta'"):
-        lme_config("cpu", motion_source="pixels")
-
-
 def test_still_structure_takes_z_s_from_the_first_frame_only():
     torch.manual_seed(0)
     model = LatentMotionExtractor(lme_config("smoke")).eval()

@@ -21,10 +21,10 @@ import pytest
 from cowvla.artifacts import MANIFEST, file_sha256
 from cowvla.cli import main
 from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
-from tests.conftest import REPO, run_cli
+from tests.conftest import REPO, SMOKE, run_cli
 
 pytestmark = pytest.mark.slow
-SMOKE = ["+ablation=motion_cot", "preset=smoke", "device=cpu", "tracker=none"]
+MOTION_COT = [*SMOKE, "+ablation=motion_cot"]
 # Long enough that a kill lands inside vq, lme and finetune (no learning curve: its
 # evaluations would only slow the kill down).
 LONG = ["tokenizer.vq.optim.steps=40", "tokenizer.vq.optim.ckpt_every=5", "lme.optim.steps=40", "lme.optim.ckpt_every=5",
@@ -84,22 +84,22 @@ def test_sigkill_inside_vq_lme_finetune_and_eval_resumes_to_identical_results(tm
     killed, fresh = tmp_path / "killed", tmp_path / "fresh"
     previous = None
     for stage, step, last in (("vq", 10, 40), ("lme", 10, 40), ("finetune", 60, 200)):
-        proc = _start("train", *SMOKE, *LONG, f"paths.root={killed}")
+        proc = _start("train", *MOTION_COT, *LONG, f"paths.root={killed}")
         at, stderr = _kill_when(proc, _checkpoint_at(killed, stage, step), f"a {stage} checkpoint at step {step}")
         assert step <= at < last
         if previous:  # this process first resumed the stage the previous one was killed in
             assert f"[{previous[0]}] resuming from checkpoint at step {previous[1]}" in stderr
         previous = (stage, at)
-    proc = _start("train", *SMOKE, *LONG, f"paths.root={killed}")
+    proc = _start("train", *MOTION_COT, *LONG, f"paths.root={killed}")
     _, stderr = _kill_when(proc, lambda: 0 if list(killed.glob("artifacts/eval/.work-*")) else None,
                            "an evaluation in progress")
     assert f"[finetune] resuming from checkpoint at step {previous[1]}" in stderr
 
-    resumed = run_cli("train", *SMOKE, *LONG, f"paths.root={killed}", timeout=300)
+    resumed = run_cli("train", *MOTION_COT, *LONG, f"paths.root={killed}", timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert _ran(resumed.stdout)[0][0] == "eval"  # everything up to finetune was kept; eval starts over
 
-    uninterrupted = run_cli("train", *SMOKE, *LONG, f"paths.root={fresh}", timeout=300)
+    uninterrupted = run_cli("train", *MOTION_COT, *LONG, f"paths.root={fresh}", timeout=300)
     assert uninterrupted.returncode == 0, uninterrupted.stderr[-3000:]
     assert _model_digests(killed) == _model_digests(fresh)
     eval_key = _ran(uninterrupted.stdout)[[s for s, _ in _ran(uninterrupted.stdout)].index("eval")][1]
@@ -111,8 +111,8 @@ def test_sigkill_inside_vq_lme_finetune_and_eval_resumes_to_identical_results(tm
 
 def test_trains_at_once_on_one_root_build_each_artifact_once(tmp_path: Path):
     """Two trains of the same variant and one of another that shares data, vq and fast, all at once."""
-    other = ["+ablation=wo_la", *SMOKE[1:]]
-    procs = [_start("train", *variant, f"paths.root={tmp_path}") for variant in (SMOKE, SMOKE, other)]
+    other = [*SMOKE, "+ablation=wo_la"]
+    procs = [_start("train", *variant, f"paths.root={tmp_path}") for variant in (MOTION_COT, MOTION_COT, other)]
     outs = [p.communicate(timeout=600) for p in procs]
     assert [p.returncode for p in procs] == [0, 0, 0], [err[-2000:] for _, err in outs]
     built = [run for out, _ in outs for run in _ran(out)]
@@ -180,11 +180,11 @@ def test_disk_full_during_a_dataset_or_checkpoint_is_one_line_and_the_rerun_fini
     assert not list((tmp_path / "artifacts" / "data").glob("*/" + MANIFEST))
     assert run_cli("data", "generate", "preset=smoke", "tracker=none", root).returncode == 0  # over the leftovers
 
-    error = _under_size_limit(2_000_000, "train", *SMOKE, root)  # vq's first checkpoint is ~3 MB
+    error = _under_size_limit(2_000_000, "train", *MOTION_COT, root)  # vq's first checkpoint is ~3 MB
     assert "writing the step-2 checkpoint failed" in error and "File too large" in error
     assert not list(tmp_path.rglob(".*.tmp-*")) and not list((tmp_path / "artifacts" / "vq").glob("*/" + MANIFEST))
 
-    rerun = run_cli("train", *SMOKE, root, timeout=300)
+    rerun = run_cli("train", *MOTION_COT, root, timeout=300)
     assert rerun.returncode == 0, rerun.stderr[-3000:]
     assert main(["artifacts", "verify", root]) == 0
 
@@ -235,7 +235,7 @@ def test_optuna_study_killed_mid_trial_resumes_with_that_trial_marked_failed(tmp
 
     (tmp_path / "defs").mkdir()
     (tmp_path / "defs" / "killed.yaml").write_text(KILLED_STUDY)
-    args = ["sweep", "killed", "-m", *SMOKE[1:], f"paths.root={tmp_path / 'root'}"]
+    args = ["sweep", "killed", "-m", *SMOKE, f"paths.root={tmp_path / 'root'}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "COWVLA_SWEEPS_DIR": str(tmp_path / "defs")}
     proc = subprocess.Popen([sys.executable, "-m", "cowvla.cli", *args], cwd=REPO, text=True, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)

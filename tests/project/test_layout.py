@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from analysis.registry import output_dir
+from cowvla._analysis.registry import output_dir
 from cowvla.config.compose import compose
 from cowvla.stages.pipeline import runs_root, store_for
 from tests.conftest import REPO

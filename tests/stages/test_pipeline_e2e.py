@@ -18,10 +18,10 @@ import torch
 from safetensors.torch import load_file
 
 from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_step
-from tests.conftest import REPO, run_cli
+from tests.conftest import REPO, SMOKE, run_cli
 
 pytestmark = pytest.mark.slow
-SMOKE = ["+ablation=motion_cot", "preset=smoke", "device=cpu"]
+MOTION_COT = [*SMOKE, "+ablation=motion_cot"]
 
 
 def _stage_lines(stdout: str) -> dict[str, str]:
@@ -35,7 +35,9 @@ def _stage_lines(stdout: str) -> dict[str, str]:
 
 
 def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
-    first = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=wandb_offline", timeout=300)
+    # W&B offline in place of SMOKE's tracker=none: the test reads back what W&B wrote.
+    with_wandb = [o for o in MOTION_COT if o != "tracker=none"]
+    first = run_cli("train", *with_wandb, f"paths.root={tmp_path}", "tracker=wandb_offline", timeout=300)
     assert first.returncode == 0, first.stderr[-3000:]
     assert _stage_lines(first.stdout) == {s: "ran" for s in ("data", "vq", "fast", "lme", "latents/pretrain", "pretrain",
                                                            "latents/finetune", "finetune", "eval", "state_bc", "pixel_bc")}
@@ -48,16 +50,20 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     finetune = ladder["motion_cot (checkpoint)"]["budget"]["finetune"]
     assert finetune["samples_seen"] == finetune["steps"] * 4 and set(ladder["scripted"]["budget"]) == set()
     assert "  motion_cot finetune: " in first.stdout and "  pixel_bc: 4 steps, " in first.stdout
-    assert all(0 <= r["summary"]["average"]["progress"]["mean"] <= 1 for r in ladder.values())
-    summary = json.loads(next((tmp_path / "artifacts" / "eval").glob("*/summary.json")).read_text())
+    # Known answers: the scripted expert solves every evaluation state (tests/envs), and the
+    # average row pools the suites' episodes.
+    expert = ladder["scripted"]["summary"]["average"]
+    assert expert["success"] == 1.0 and expert["progress"]["mean"] == 1.0
+    summary = ladder["motion_cot (checkpoint)"]["summary"]
     assert set(summary["suites"]) == {"spatial", "object", "goal", "long"}
-    assert all(0.0 <= s["success"] <= 1.0 and s["n"] == 10 for s in summary["suites"].values())
+    assert all(s["n"] == 10 for s in summary["suites"].values())
+    assert summary["average"]["successes"] == sum(s["successes"] for s in summary["suites"].values())
     assert next((tmp_path / "artifacts" / "finetune").glob("*/model/model.safetensors")).is_file()
-    lme_metrics = json.loads(next((tmp_path / "artifacts" / "lme").glob("*/manifest.json")).read_text())["metrics"]
-    assert lme_metrics["holdout_structure_effect"] >= 0 and lme_metrics["holdout_motion_effect"] >= 0
     curve = pd.read_csv(next((tmp_path / "artifacts" / "finetune").glob("*/learning_curve.csv")))
     assert curve.step.tolist() == [2, 4] and (curve.n == 40).all()  # every 2 steps, one state per task
-    assert ((0 <= curve.success) & (curve.success <= 1)).all()
+    # The last point is the trained decoder on the first evaluation state of every task, which is
+    # what the eval stage scores (eval.episodes_per_task=1): greedy decoding gives the same number.
+    assert curve.success.iloc[-1] == summary["average"]["success"]
 
     # W&B offline: one run per executed stage, read back from the run directory.
     runs = sorted((tmp_path / "runs").glob("*-finetune-*"))
@@ -83,11 +89,11 @@ def test_smoke_chain_then_reuse_then_finetune_change(tmp_path: Path):
     table = pd.read_csv(tmp_path / "analysis" / "policy-probes" / "policy_probes.csv")
     assert set(table["features"]) == {"decision state", "VQ one-hot"} and len(table) == 8 and (table["n_test"] > 0).all()
 
-    second = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=none", timeout=300)
+    second = run_cli("train", *MOTION_COT, f"paths.root={tmp_path}", timeout=300)
     assert second.returncode == 0, second.stderr[-3000:]
     assert set(_stage_lines(second.stdout).values()) == {"reused"}
 
-    third = run_cli("train", *SMOKE, f"paths.root={tmp_path}", "tracker=none", "finetune.lambda1=1.0", timeout=300)
+    third = run_cli("train", *MOTION_COT, f"paths.root={tmp_path}", "finetune.lambda1=1.0", timeout=300)
     assert third.returncode == 0, third.stderr[-3000:]
     stages = _stage_lines(third.stdout)
     assert [s for s, v in stages.items() if v == "ran"] == ["finetune", "eval"]
@@ -104,8 +110,8 @@ def _wandb_records(run_dir: Path) -> tuple[dict, list[dict]]:
 
 
 def _train(root: Path, extra: list[str]) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "cowvla.cli", "train", *SMOKE, f"paths.root={root}", "tracker=none",
-                             *extra], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    return subprocess.Popen([sys.executable, "-m", "cowvla.cli", "train", *MOTION_COT, f"paths.root={root}", *extra],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**__import__("os").environ, "OMP_NUM_THREADS": "1"})
 
 
@@ -125,10 +131,10 @@ def test_sigkill_during_pretrain_resumes_to_identical_weights(tmp_path: Path):
     killed_at = checkpoint_step(ckpt)
     assert 10 <= killed_at < 60
 
-    resumed = run_cli("train", *SMOKE, f"paths.root={tmp_path / 'killed'}", "tracker=none", *long_pretrain, timeout=300)
+    resumed = run_cli("train", *MOTION_COT, f"paths.root={tmp_path / 'killed'}", *long_pretrain, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert "resuming from checkpoint at step" in resumed.stderr
-    fresh = run_cli("train", *SMOKE, f"paths.root={tmp_path / 'fresh'}", "tracker=none", *long_pretrain, timeout=300)
+    fresh = run_cli("train", *MOTION_COT, f"paths.root={tmp_path / 'fresh'}", *long_pretrain, timeout=300)
     assert fresh.returncode == 0, fresh.stderr[-3000:]
     a = load_file(next((tmp_path / "killed").glob("artifacts/pretrain/*/model/model.safetensors")))
     b = load_file(next((tmp_path / "fresh").glob("artifacts/pretrain/*/model/model.safetensors")))

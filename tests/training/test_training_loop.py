@@ -9,8 +9,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+from omegaconf import OmegaConf
 from safetensors.torch import load_file
 
+from cowvla.config.compose import compose
 from cowvla.errors import NonFiniteLossError, StorageError
 from cowvla.training.batches import BatchOrder
 from cowvla.training.checkpoint import CHECKPOINT_NAME, checkpoint_seconds, checkpoint_step, save_checkpoint
@@ -49,6 +51,9 @@ def _make_batch(draw):
     return {"x": _X[idx], "y": _Y[idx]}
 
 
+PERF = compose([]).perf  # the shipped speed switches: every one off
+
+
 def _optim(steps=20, ckpt_every=5):
     return SimpleNamespace(steps=steps, batch_size=8, lr=1e-2, weight_decay=0.0, warmup_steps=2,
                            grad_clip=1.0, ckpt_every=ckpt_every, log_every=5)
@@ -70,7 +75,7 @@ def test_batch_order_is_a_function_of_seed_and_step():
 def test_loss_decreases_and_metrics_logged(tmp_path: Path):
     tracker = _Tracker()
     model = _Regression()
-    result = train(model, _make_batch, 64, _optim(steps=40), tmp_path, tracker, seed=0)
+    result = train(model, _make_batch, 64, _optim(steps=40), tmp_path, tracker, seed=0, perf=PERF)
     assert result.steps == 40 and result.resumed_from == 0
     first, last = tracker.rows[0][1]["loss"], tracker.rows[-1][1]["loss"]
     assert last < first
@@ -88,16 +93,28 @@ class _DtypeRecorder(_Regression):
 @pytest.mark.parametrize("cpu_bf16, computed", [(False, torch.float32), (True, torch.bfloat16)])
 def test_cpu_bf16_runs_the_forward_in_bf16_and_keeps_fp32_weights(tmp_path: Path, cpu_bf16, computed):
     model = _DtypeRecorder()
-    result = train(model, _make_batch, 64, _optim(steps=40), tmp_path, _Tracker(), seed=0, cpu_bf16=cpu_bf16)
+    result = train(model, _make_batch, 64, _optim(steps=40), tmp_path, _Tracker(), seed=0,
+                   perf=OmegaConf.merge(PERF, {"cpu_bf16": cpu_bf16}))
     assert model.seen == computed
     assert all(p.dtype == torch.float32 for p in model.parameters())  # AdamW updates fp32 master weights
     assert result.final_metrics["mse"] < 1.0  # it still learns: the targets' variance is about 5
 
 
+def test_prefetch_changes_how_fast_not_what_is_trained(tmp_path: Path):
+    weights = []
+    for prefetch in (False, True):
+        torch.manual_seed(0)
+        model = _Regression()
+        train(model, _make_batch, 64, _optim(), tmp_path / str(prefetch), _Tracker(), seed=0,
+              perf=OmegaConf.merge(PERF, {"prefetch": prefetch}))
+        weights.append([p.detach().clone() for p in model.parameters()])
+    assert all(torch.equal(a, b) for a, b in zip(*weights))
+
+
 def test_resume_matches_uninterrupted_run(tmp_path: Path):
     torch.manual_seed(0)
     full = _Regression()
-    train(full, _make_batch, 64, _optim(), tmp_path / "full", _Tracker(), seed=1)
+    train(full, _make_batch, 64, _optim(), tmp_path / "full", _Tracker(), seed=1, perf=PERF)
 
     class _Killed(Exception):
         pass
@@ -109,13 +126,13 @@ def test_resume_matches_uninterrupted_run(tmp_path: Path):
     torch.manual_seed(0)
     interrupted = _Regression()
     with pytest.raises(_Killed):
-        train(interrupted, _make_batch, 64, _optim(), tmp_path / "resumed", _Tracker(), seed=1,
+        train(interrupted, _make_batch, 64, _optim(), tmp_path / "resumed", _Tracker(), seed=1, perf=PERF,
               on_checkpoint=kill_after_checkpoint)
     before = checkpoint_seconds(tmp_path / "resumed" / "checkpoints" / CHECKPOINT_NAME)
     assert before > 0
     torch.manual_seed(123)  # a fresh process would start from other weights: resume must not care
     resumed = _Regression()
-    result = train(resumed, _make_batch, 64, _optim(), tmp_path / "resumed", _Tracker(), seed=1)
+    result = train(resumed, _make_batch, 64, _optim(), tmp_path / "resumed", _Tracker(), seed=1, perf=PERF)
     assert result.resumed_from == 10
     # the budget a resumed run reports is every step's, not only this call's
     assert result.total_seconds == pytest.approx(before + result.seconds)
@@ -126,7 +143,7 @@ def test_resume_matches_uninterrupted_run(tmp_path: Path):
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path: Path):
     model = _Regression(poison_at=12)
     with pytest.raises(NonFiniteLossError, match="step 12"):
-        train(model, _make_batch, 64, _optim(), tmp_path, _Tracker(), seed=0)
+        train(model, _make_batch, 64, _optim(), tmp_path, _Tracker(), seed=0, perf=PERF)
     ckpt = tmp_path / "checkpoints" / CHECKPOINT_NAME
     assert checkpoint_step(ckpt) == 10
     assert all(torch.isfinite(v).all() for v in load_file(ckpt).values())

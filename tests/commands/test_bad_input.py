@@ -9,6 +9,7 @@ nothing was written under ``paths.root``. docs/bad-input.md lists the rows.
 from __future__ import annotations
 
 import json
+import socket
 from pathlib import Path
 
 import pytest
@@ -18,7 +19,7 @@ from cowvla.data.lerobot import write_dataset
 from cowvla.paths import sweeps_dir
 from tests.conftest import REPO
 from tests.data.conftest import synthetic_episode
-from tests.data.libero_files import write_libero_file
+from tests.benchmarks.libero_files import write_libero_file
 
 # A broken sweep file per name, for rows that point COWVLA_SWEEPS_DIR at them.
 BAD_SWEEPS = {
@@ -29,6 +30,7 @@ BAD_SWEEPS = {
     "bad_yaml": "base: [\noptuna: {params: }\n",
     "no_objective": "base: []\noptuna: {direction: maximize, n_trials: 2, params: {seed: {type: int, low: 0, high: 3}}}\n",
     "no_kind": "base: []\n",
+    "bad_point": "base: []\npoints:\n  - [finetune.lambda1=0.1]\n  - [finetune.lambda1=-1]\nrows: [finetune.lambda1]\n",
 }
 
 
@@ -84,6 +86,18 @@ def _libero(folder: Path, flaw: str) -> Path:
     return path
 
 
+def _file(path: Path) -> Path:
+    path.write_text("not a folder")
+    return path
+
+
+def _unused_port_url() -> str:
+    """The address of a loopback port nothing listens on (taken, then let go)."""
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        return f"ws://127.0.0.1:{taken.getsockname()[1]}"
+
+
 def _not_hdf5(folder: Path) -> Path:
     folder.mkdir(parents=True)
     (folder / "demo.hdf5").write_text("not an HDF5 file")
@@ -114,6 +128,13 @@ CATALOGUE = [
     ("reproduce-bad-seeds", ["reproduce", "--seeds", "0,one"], "--seeds '0,one': expected comma-separated integers", None),
     ("reproduce-seed-override", ["reproduce", "seed=3"], "seed=3: cowvla reproduce takes its seeds from --seeds", None),
     ("sweep-no-name", ["sweep"], "sweep: name a sweep, one of", None),
+    # Meta-World's config (checked before the simulator is looked for)
+    ("metaworld-unknown-task", ["eval", "benchmark=metaworld_mt10", "benchmark.tasks.mt10=[reach-v3,fly-v3]"],
+     "benchmark.tasks.mt10: unknown task 'fly-v3'; expected Meta-World task names", None),
+    ("metaworld-unknown-camera", ["eval", "benchmark=metaworld_mt10", "benchmark.views=[nocam]"],
+     "benchmark.views=['nocam']: expected distinct Meta-World cameras, some of corner", None),
+    ("metaworld-image-size", ["eval", "benchmark=metaworld_mt10", "benchmark.image_size=1000"],
+     "benchmark.image_size=1000: expected 16..480", None),
     ("sweep-unknown", ["sweep", "lambda_gird", "-m"], "unknown sweep 'lambda_gird': expected one of", None),
     ("sweep-unknown-flag", ["sweep", "lambda_grid", "--dry"], "unknown option --dry; expected -m, --plan, --only or --dashboard", None),
     ("sweep-only-out-of-range", ["sweep", "lambda_grid", "--only", "99"], "the sweep has runs 0..", None),
@@ -129,8 +150,30 @@ CATALOGUE = [
     ("ill-typed-int", ["train", "finetune.n_keyframes=two"], "finetune.n_keyframes=two: expected a value of type Integer", None),
     ("ill-typed-seed", ["train", "seed=abc"], "seed=abc: expected a value of type Integer", None),
     ("negative-weight", ["train", "finetune.lambda2=-1"], "finetune.lambda2=-1.0: must be >= 0", None),
-    ("zero-keyframes", ["train", "finetune.n_keyframes=0"], "finetune.n_keyframes=0: N must be >= 1", None),
-    ("clutter-out-of-range", ["train", "benchmark.clutter=2"], "benchmark.clutter=2.0: expected 0 (plain table) .. 1", None),
+    ("zero-keyframes", ["train", "finetune.n_keyframes=0"], "finetune.n_keyframes=0: must be >= 1", None),
+    ("clutter-out-of-range", ["train", "benchmark.clutter=2"], "benchmark.clutter=2.0: must be >= 0 and <= 1", None),
+    ("negative-batch-size", ["train", "finetune.optim.batch_size=-4"], "finetune.optim.batch_size=-4: must be >= 1", None),
+    ("negative-steps", ["train", "pretrain.optim.steps=-1"], "pretrain.optim.steps=-1: must be >= 0", None),
+    ("zero-learning-rate", ["train", "tokenizer.vq.optim.lr=0"], "tokenizer.vq.optim.lr=0.0: must be > 0", None),
+    ("zero-grad-clip", ["train", "lme.optim.grad_clip=0"], "lme.optim.grad_clip=0.0: must be > 0", None),
+    ("zero-checkpoint-interval", ["train", "finetune.optim.ckpt_every=0"], "finetune.optim.ckpt_every=0: must be >= 1", None),
+    ("negative-warmup", ["train", "reference.pixel_bc.optim.warmup_steps=-1"],
+     "reference.pixel_bc.optim.warmup_steps=-1: must be >= 0", None),
+    ("bench-negative-batch-size", ["bench", "train", "pretrain.optim.batch_size=-4"], "pretrain.optim.batch_size=-4: must be >= 1", None),
+    ("rate-out-of-range", ["train", "benchmark.perturb_prob=1.5"], "benchmark.perturb_prob=1.5: must be >= 0 and <= 1", None),
+    ("fraction-out-of-range", ["train", "tokenizer.fast.holdout_fraction=1"],
+     "tokenizer.fast.holdout_fraction=1.0: must be >= 0 and < 1", None),
+    ("text-vocab-below-alphabet", ["train", "tokenizer.text.vocab_size=10"], "tokenizer.text.vocab_size=10: must be >= 69", None),
+    ("zero-clip-stride", ["train", "lme.clip_stride=0"], "lme.clip_stride=0: must be >= 1", None),
+    ("zero-eval-episodes", ["eval", "eval.episodes_per_task=0"], "eval.episodes_per_task=0: must be >= 1", None),
+    ("negative-temperature", ["eval", "eval.temperature=-1"], "eval.temperature=-1.0: must be >= 0", None),
+    ("negative-threads", ["train", "threads=-1"], "threads=-1: must be >= 0", None),
+    ("task-index-out-of-range", ["train", "benchmark.task_indices={spatial:[0,12]}"],
+     "benchmark.task_indices.spatial=[0, 12]: expected a non-empty list of task indices 0..9", None),
+    ("empty-suites", ["eval", "eval.suites=[]"], "eval.suites=[]: expected some of ['spatial', 'object', 'goal', 'long']", None),
+    ("analyze-zero-clusters", ["analyze", "motion-clusters", "analysis.k=0"], "analysis.k=0: must be >= 1", None),
+    ("unknown-state-encoder", ["train", "reference.state_bc.encoder=cnn"],
+     "reference.state_bc.encoder=cnn: expected one of mlp, entities", None),
     ("image-size-unrendered", ["train", "benchmark.image_size=40"], "benchmark.image_size=40: the renderer makes", None),
     ("image-size-vq-grid", ["train", "benchmark.image_size=48", "model.vq.block_out_channels=[16,16,32,32,64,64]"],
      "benchmark.image_size=48: not divisible by the VQ tokenizer's patch size 32", None),
@@ -143,6 +186,17 @@ CATALOGUE = [
     ("compile-with-fsdp2", ["train", "perf.compile=true", "perf.shard=fsdp2"], "perf.compile=true with perf.shard=fsdp2: compiling sharded", None),
     ("unknown-force-stage", ["train", "stages.force=[finetuning]"], "stages.force: unknown stage(s) ['finetuning']", None),
     ("incompatible-choices", ["train", "+ablation=motion_cot", "lme=wan"], "pretrain.target=motion needs lme=vidtwin", None),
+    ("layout-without-lam", ["train", "+ablation=lapa_style", "lam=none"], "pretrain.layout=latent_action needs lam=lapa or lam=villa_x", None),
+    ("wan-clip-frames", ["train", "+ablation=wan_latent", "lme.clip_len=16"],
+     "model.wan (lme=wan): Wan VAE clips need 1+4k frames (e.g. 17), got num_frames=16", None),
+    ("root-cannot-be-made", ["train", "paths.root=/proc/cowvla"],
+     "paths.root=/proc/cowvla: cannot create a folder in /proc (", None),
+    ("root-is-a-file", ["eval", "paths.root={input}/outputs"], "root.txt is a file; expected a folder you can write to",
+     lambda d: _file(d / "root.txt")),
+    ("artifacts-cannot-be-made", ["train", "paths.artifacts=/proc/cowvla"],
+     "paths.artifacts=/proc/cowvla: cannot create a folder in /proc", None),
+    ("analysis-out-cannot-be-made", ["analyze", "motion-clusters", "analysis.out=/proc/cowvla"],
+     "analysis.out=/proc/cowvla: cannot create a folder in /proc", None),
     # files the overrides point at
     ("checkpoint-missing", ["eval", "checkpoint={input}"], "not an artifact (no manifest.json)", lambda d: d / "nothing"),
     ("checkpoint-wrong-stage", ["eval", "checkpoint={input}"], "a 'vq' artifact; expected a finetune artifact",
@@ -184,6 +238,17 @@ CATALOGUE = [
     ("optuna-missing-key", ["sweep", "no_objective", "-m"], "optuna.objective is missing; expected", None),
     ("sweep-file-not-yaml", ["sweep", "bad_yaml", "-m"], "bad_yaml.yaml: line 3: not valid YAML", None),
     ("sweep-file-without-runs", ["sweep", "no_kind", "--plan"], "needs exactly one of points, grid, optuna", None),
+    ("sweep-bad-point", ["sweep", "bad_point", "-m"], "sweep bad_point run 1 (finetune.lambda1=-1): finetune.lambda1=-1.0: must be >= 0", None),
+    # serving
+    ("serve-no-checkpoint", ["serve"], "serve: expected checkpoint=DIR, a finetune, pixel_bc or state_bc artifact folder", None),
+    ("serve-bad-port", ["serve", "--port", "70000"], "serve --port 70000: expected a port number 0..65535", None),
+    ("serve-wrong-stage", ["serve", "checkpoint={input}"], "a 'vq' artifact; expected one of finetune, pixel_bc, state_bc",
+     lambda d: _artifact(d / "vq_artifact", "vq")),
+    ("bench-serve-bad-clients", ["bench", "serve", "--clients", "1,0"],
+     "bench serve --clients=1,0: expected client counts, comma-separated integers >= 1", None),
+    ("eval-remote-no-address", ["eval", "policy=remote"], "eval.policy=remote: expected eval.remote=ws://HOST:PORT", None),
+    ("eval-remote-unreachable", ["eval", "policy=remote", "eval.remote={input}"],
+     "cannot reach a policy server (ConnectionRefusedError", lambda d: _unused_port_url()),
 ]
 
 
@@ -207,7 +272,8 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path: Path
     given = make_input(inputs) if make_input else None
     args = [a.replace("{input}", str(given)) for a in args]
     monkeypatch.chdir(root)  # anything written to the working directory would show up too
-    code = main([*args, *([] if args[0] == "frobnicate" else [f"paths.root={root}"])])
+    own_root = args[0] == "frobnicate" or any(a.startswith("paths.root=") for a in args)
+    code = main([*args, *([] if own_root else [f"paths.root={root}"])])
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2, err

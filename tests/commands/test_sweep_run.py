@@ -15,10 +15,9 @@ from pathlib import Path
 import optuna
 import pytest
 
-from tests.conftest import REPO, run_cli
+from tests.conftest import REPO, SMOKE, run_cli
 
 pytestmark = pytest.mark.slow
-SMOKE = ["preset=smoke", "tracker=none", "device=cpu"]
 
 
 def test_two_run_sweep_shares_pretraining_survives_kill_and_writes_table(tmp_path: Path):

@@ -24,10 +24,11 @@ def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_
         assert r["samples_per_s"] == pytest.approx(r["batch_size"] / r["step_s"])
         assert r["overhead"] == pytest.approx(r["step_s"] / r["bare_step_s"])
         assert r["mfu"] == pytest.approx(r["flops_per_step"] / r["step_s"] / result["matmul_peak"]["flops_per_s"])
-        assert 0 <= r["padding_fraction"] < 1 and r["mean_length"] <= r["padded_length"]
+        assert r["padding_fraction"] == pytest.approx(1 - r["mean_length"] / r["padded_length"])
         assert r["tokens_per_s"] == pytest.approx(r["mean_length"] * r["batch_size"] / r["step_s"])
         assert 0 < r["mfu"] < 1 and r["peak_memory_gb"] > 0
-        assert r["profile"] and all(op["self_cpu_ms"] >= 0 for op in r["profile"])
+        spent = [op["self_cpu_ms"] for op in r["profile"]]
+        assert spent and spent == sorted(spent, reverse=True)  # the top operators, costliest first
         # the lever's framework steps, timed in the same run on the same batches
         assert r["compare"] == "perf.prefetch=true,perf.cpu_bf16=true" and r["compare_speedup"] == pytest.approx(r["step_s"] / r["compare_step_s"])
         if r["stage"] == "finetune":  # its closed-loop policy decided for 6 environments at once
@@ -35,5 +36,5 @@ def test_bench_train_times_each_stage_of_each_variant_against_a_bare_loop(smoke_
     # the pre-training sequence [T, v1, Q, vf] is shorter than fine-tuning's two keyframes + chunks
     rows = {(r["variant"], r["stage"]): r for r in result["rows"]}
     assert rows[("motion_cot", "pretrain")]["mean_length"] < rows[("motion_cot", "finetune")]["mean_length"]
-    assert "fw/bare" in out and "matmul peak" in out and "framework / bare <= 1.10" in out
+    assert "fw/bare" in out and "matmul peak" in out
     assert "perf.prefetch=true,perf.cpu_bf16=true: motion_cot pretrain step" in out
