@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup system-deps libero-deps train reproduce test test-slow test-all
+.PHONY: setup system-deps libero-deps metaworld-deps train reproduce test test-slow test-all
 
 setup: $(VENV)/.installed
 
@@ -28,6 +28,12 @@ libero-deps: setup
 		apt-get install -y -qq --no-install-recommends libosmesa6 >/dev/null; }
 	@$(PY) -c "import libero" 2>/dev/null || $(PY) -m pip install -q -e ".[libero]"
 
+# Meta-World (the .[metaworld] extra) and the same OSMesa library. Its tests skip without them.
+metaworld-deps: setup
+	@ldconfig -p | grep -q libOSMesa || { $(SUDO) apt-get update -qq && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
+		apt-get install -y -qq --no-install-recommends libosmesa6 >/dev/null; }
+	@$(PY) -c "import metaworld" 2>/dev/null || $(PY) -m pip install -q -e ".[metaworld]"
+
 train: setup
 	$(VENV)/bin/cowvla train +ablation=motion_cot
 
@@ -38,8 +44,8 @@ reproduce: setup
 test: setup
 	$(PY) -m pytest -q
 
-test-slow: setup system-deps libero-deps
+test-slow: setup system-deps libero-deps metaworld-deps
 	$(PY) -m pytest -q -m slow
 
-test-all: setup system-deps libero-deps
+test-all: setup system-deps libero-deps metaworld-deps
 	$(PY) -m pytest -q -m "slow or not slow"

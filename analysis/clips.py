@@ -11,8 +11,8 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
-from analysis.base import at_least
-from analysis.sources import LMEInputs
+from .base import at_least
+from .sources import LMEInputs
 from cowvla.artifacts import Artifact
 from cowvla.data.frames import to_tensor, to_uint8
 from cowvla.data.lerobot import LeRobotDataset

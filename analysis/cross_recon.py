@@ -21,10 +21,10 @@ import pandas as pd
 from omegaconf import DictConfig
 from scipy.stats import binomtest
 
-from analysis._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
-from analysis.base import Written, write_json
-from analysis.clips import demo_clips, replay_arm_masks
-from analysis.sources import LMEInputs, find_lme
+from ._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
+from .base import Written, write_json
+from .clips import demo_clips, replay_arm_masks
+from .sources import LMEInputs, find_lme
 
 
 @dataclass(frozen=True)

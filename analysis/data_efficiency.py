@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis._figure import FigureFiles, new_figure, save_figure
-from analysis.tables import wilson_interval
+from ._figure import FigureFiles, new_figure, save_figure
+from .tables import wilson_interval
 
 
 def average_success(long: pd.DataFrame, x: str, line: str) -> pd.DataFrame:

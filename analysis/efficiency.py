@@ -22,9 +22,9 @@ from omegaconf import DictConfig
 
 import json
 
-from analysis._figure import FigureFiles, new_figure, save_figure
-from analysis.base import Found, Written
-from analysis.sources import ablation_figures, finished_runs, latest_run_artifact, pretrain_of_eval
+from ._figure import FigureFiles, new_figure, save_figure
+from .base import Found, Written
+from .sources import ablation_figures, finished_runs, latest_run_artifact, pretrain_of_eval
 from cowvla.errors import UserError
 from cowvla.stages.pipeline import runs_root, store_for
 from cowvla.training.throughput import BENCH_FILE

@@ -18,10 +18,10 @@ import pandas as pd
 import torch
 from omegaconf import DictConfig
 
-from analysis._figure import FigureFiles, check_frames, new_figure, psnr, save_figure, show_image
-from analysis.base import Found, Written, at_least
-from analysis.clips import evenly
-from analysis.sources import finished_runs, latest_run_artifact, ablation_figures
+from ._figure import FigureFiles, check_frames, new_figure, psnr, save_figure, show_image
+from .base import Found, Written, at_least
+from .clips import evenly
+from .sources import finished_runs, latest_run_artifact, ablation_figures
 from cowvla.artifacts import Artifact
 from cowvla.data.frames import to_uint8
 from cowvla.data.lerobot import LeRobotDataset

@@ -23,10 +23,10 @@ from omegaconf import DictConfig
 from sklearn.cluster import KMeans
 from sklearn.decomposition import PCA
 
-from analysis._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
-from analysis.base import Written, at_least, write_json
-from analysis.clips import clip_steps, encode, motion_features, spread_windows
-from analysis.sources import LMEInputs, find_lme
+from ._figure import FigureFiles, check_frames, new_figure, save_figure, show_image
+from .base import Written, at_least, write_json
+from .clips import clip_steps, encode, motion_features, spread_windows
+from .sources import LMEInputs, find_lme
 from cowvla.data.lerobot import LeRobotDataset
 from cowvla.envs.tabletop import all_tasks
 from cowvla.errors import UserError

@@ -19,9 +19,9 @@ import torch
 from omegaconf import DictConfig
 from sklearn.linear_model import RidgeCV
 
-from analysis._figure import FigureFiles, new_figure, save_figure
-from analysis.base import Found, Written, at_least, write_json
-from analysis.sources import artifacts
+from ._figure import FigureFiles, new_figure, save_figure
+from .base import Found, Written, at_least, write_json
+from .sources import artifacts
 from cowvla.artifacts import Artifact
 from cowvla.data.frames import to_tensor
 from cowvla.envs.tabletop import ScriptedExpert, TabletopVecEnv, TaskSpec, eval_seeds, suite_tasks

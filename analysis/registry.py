@@ -14,7 +14,7 @@ from types import ModuleType
 
 from omegaconf import DictConfig
 
-from analysis import (cross_recon, efficiency, future_frames, motion_clusters, policy_probes, sensitivity, sm_recon,
+from . import (cross_recon, efficiency, future_frames, motion_clusters, policy_probes, sensitivity, sm_recon,
                       tables)
 
 ANALYSES: dict[str, ModuleType] = {

@@ -15,9 +15,9 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig
 
-from analysis._figure import FigureFiles, new_figure, save_figure
-from analysis.base import Found, Written
-from analysis.sources import SweepResults, sweep_results
+from ._figure import FigureFiles, new_figure, save_figure
+from .base import Found, Written
+from .sources import SweepResults, sweep_results
 from cowvla.errors import UserError
 
 

@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
-from analysis._figure import FigureFiles, check_frames, new_figure, psnr, save_figure, show_image
-from analysis.base import Written
-from analysis.clips import demo_clips
-from analysis.sources import LMEInputs, find_lme
+from ._figure import FigureFiles, check_frames, new_figure, psnr, save_figure, show_image
+from .base import Written
+from .clips import demo_clips
+from .sources import LMEInputs, find_lme
 
 
 COLUMNS = ("Orig.", "Recon.", "M. Recon.", "S. Recon.")

@@ -15,11 +15,11 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig
 
-from analysis.base import Found
+from .base import Found
 from cowvla.artifacts import MANIFEST, Artifact, ArtifactStore
 from cowvla.errors import UserError
 from cowvla.stages.pipeline import runs_root, store_for
-from cowvla.stages.sweeps import load_sweep, results_table
+from cowvla.config.sweeps import load_sweep, results_table
 from cowvla.tracking.registry import load_runs
 
 

@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
-from analysis.base import Found, Written
-from analysis.sources import SweepResults, sweep_results
+from .base import Found, Written
+from .sources import SweepResults, sweep_results
 from cowvla.errors import UserError
 from cowvla.paths import sweep_names
 
@@ -218,7 +218,7 @@ def measures_table(long: pd.DataFrame, row_keys: Sequence[str]) -> pd.DataFrame:
     """Per row: average subgoal progress, correct-object grasp rate and final distance of the
     target to its region, each with its 95 % interval, over every suite and seed of the row.
 
-    ``long`` is `cowvla.stages.sweeps.results_table`'s frame. Grasps pool their counts (Wilson);
+    ``long`` is `cowvla.config.sweeps.results_table`'s frame. Grasps pool their counts (Wilson);
     progress and distance pool the suites' means weighted by episodes. Columns: the row keys,
     then ``M``, ``M_low``, ``M_high`` for each of `MEASURES`; NaN where a row has none."""
     row_keys = list(row_keys)

@@ -7,6 +7,7 @@
     cowvla analyze motion-clusters             # figures and tables from real runs
     cowvla data generate preset=smoke          # just the benchmark's dataset
     cowvla bench env                           # speed figures, measured side by side
+    cowvla serve checkpoint=DIR --port 8000    # a trained policy behind a websocket
     cowvla runs --format md                    # the local run registry
     cowvla dashboard lambda_grid               # W&B workspace + report definitions (JSON, or --save)
     cowvla report lambda_grid                  # one self-contained HTML page
@@ -38,6 +39,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "analyze": ("analyze", "figures and tables from runs and artifacts"),
     "data": ("data", "generate or inspect the benchmark dataset"),
     "bench": ("bench", "speed and memory, measured side by side"),
+    "serve": ("serve", "a trained policy behind a websocket (cowvla eval policy=remote)"),
     "runs": ("runs", "list local runs; show or rerun one"),
     "artifacts": ("artifacts", "verify built artifacts (checksums)"),
     "dashboard": ("dashboard", "W&B workspace and report definitions for a group"),

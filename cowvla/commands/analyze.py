@@ -10,7 +10,7 @@ tracked like a stage: local run files under ``paths.runs`` (stage ``analyze``) a
 
 from __future__ import annotations
 
-from analysis.registry import ANALYSES, output_dir
+from cowvla._analysis.registry import ANALYSES, output_dir
 from cowvla.config.compose import compose
 from cowvla.errors import UserError
 from cowvla.stages.pipeline import runs_root

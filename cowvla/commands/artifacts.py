@@ -33,7 +33,7 @@ def run(args: list[str]) -> int:
         raise UserError(f"artifacts: expected one of {', '.join(ACTIONS)} (cowvla artifacts verify [STAGE[/KEY]])")
     rest = args[1:]
     target = rest.pop(0) if rest and "=" not in rest[0] else None
-    store = store_for(compose(rest))
+    store = store_for(compose(rest, writes=False))
     stage, _, key = (target or "").partition("/")
     found = [a for a in store.artifacts(stage or None) if not key or a.key == key]
     if target and not found:

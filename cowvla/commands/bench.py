@@ -2,13 +2,17 @@
 
 - ``env``: environment steps/s with rendering: the tabletop's batched loop at 1, 16 and 64
   environments; a simulator benchmark (``benchmark=libero_spatial``) one environment of its
-  first task, random actions, with the seconds to build and reset it.
+  first task, random actions, with the seconds to build and reset it; Meta-World
+  (``benchmark=metaworld_mt10``): recording scripted episodes with the shadow map off and on,
+  and evaluation's stepping and rendering, with estimates of the demos' and 500 episodes' CPU time.
 - ``tokenize``: VQ encoding frames/s and FAST chunks/s on the benchmark's data.
 - ``paper``: the ``paper`` preset's decoder parameter count and sequence lengths (no training).
 - ``train``: every variant's VLA training step: time, throughput, memory, MFU, overhead
   (`cowvla.commands.bench_train`; prints its own table).
 - ``lme``: the extractor's training step under the configured loss and under ``--compare``
   settings (`cowvla.commands.bench_lme`).
+- ``serve``: a served policy's decisions/s and p50/p99 latency over loopback for 1 and 8
+  clients, beside the same policy in process (`cowvla.commands.bench_serve`).
 """
 
 from __future__ import annotations
@@ -27,6 +31,12 @@ def bench_env_command(overrides: list[str]) -> dict:
 
     cfg = compose(overrides)
     torch.set_num_threads(1)
+    if cfg.benchmark.kind == "metaworld":
+        benchmark = get_benchmark(cfg.benchmark)
+        benchmark.tasks(list(cfg.benchmark.suites))  # says how to install the simulator where it is missing
+        from cowvla.benchmarks import metaworld_sim
+
+        return metaworld_sim.speed(benchmark, cfg)
     if cfg.benchmark.kind != "tabletop":
         return simulator_speed(get_benchmark(cfg.benchmark), list(cfg.benchmark.suites)[0], cfg.benchmark.image_size)
     return {f"num_envs={n}": bench_env(n, cfg.benchmark.image_size) for n in (1, 16, 64)}
@@ -119,15 +129,22 @@ def bench_lme_command(args: list[str]) -> dict:
     return bench_lme(args)
 
 
+def bench_serve_command(args: list[str]) -> dict:
+    from cowvla.commands.bench_serve import bench_serve_command as bench_serve
+
+    return bench_serve(args)
+
+
 # name -> function of the remaining arguments: a dict printed as JSON, or None (printed its own table)
 BENCHMARKS = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command,
-              "train": bench_train_command, "lme": bench_lme_command}
+              "train": bench_train_command, "lme": bench_lme_command, "serve": bench_serve_command}
 
 
 def usage() -> str:
     return (f"usage: cowvla bench WHAT [OVERRIDES ...]\n\nbenchmarks: {', '.join(BENCHMARKS)}\n"
             "  cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]\n"
-            "  cowvla bench lme [--steps N] [--warmup W] [--compare KEY=VALUE[,KEY=VALUE]]...")
+            "  cowvla bench lme [--steps N] [--warmup W] [--compare KEY=VALUE[,KEY=VALUE]]...\n"
+            "  cowvla bench serve [checkpoint=DIR] [--clients 1,8] [--decisions N] [--warmup W]")
 
 
 def run(args: list[str]) -> int:

@@ -102,7 +102,7 @@ def measure(cfg: DictConfig, pool: torch.Tensor, steps: int, warmup: int, work: 
     device = pick_device(cfg.device)
     with start_run(local, "lme", "bench", work / "runs") as run:
         result = train(training, lambda draw: {CLIP: pool[draw.indices]}, len(pool), optim, work / "train", run,
-                       seed=cfg.seed, device=device, adversary=adversary, desc="bench lme", cpu_bf16=cfg.perf.cpu_bf16)
+                       seed=cfg.seed, perf=cfg.perf, device=device, adversary=adversary, desc="bench lme")
     step = throughput.median_after(result.step_seconds, warmup)
     return {"step_s": step, "clips_per_s": cfg.lme.optim.batch_size / step, "stage_steps": cfg.lme.optim.steps,
             "stage_minutes": cfg.lme.optim.steps * step / 60, "lpips_weights": lpips_weights,

@@ -6,8 +6,8 @@
 For each variant (an ablation) and each stage it trains, the stage's own `setup` gives the
 decoder and its batches; then, on the same batches from the same initial weights:
 
-- the framework: `cowvla.training.loop.train` as a stage runs it (tracking, prefetch as
-  configured, checkpoints at the stage's interval) for W + N steps;
+- the framework: the stage's own training loop (`vla_common.train_setup`: tracking, the perf
+  levers as configured, checkpoints at the stage's interval) for W + N steps;
 - a bare PyTorch loop (`throughput.bare_loop`): forward, loss, backward, clip, AdamW;
 - the matmul peak of this machine in the training dtype, measured once at the start;
 - with ``--compare perf.KEY=VALUE[,...]``, the framework again with those levers set (a fresh setup,
@@ -16,8 +16,9 @@ decoder and its batches; then, on the same batches from the same initial weights
 It reports the median step after W warm-up steps, samples/s, tokens/s (real tokens), the
 padding fraction, peak memory, model FLOPs per step (`throughput.FLOP_METHOD`), MFU, and
 framework ÷ bare. After each fine-tuning row, the closed-loop policy of that decoder decides
-for a batch of ``--eval-envs`` environments (100; 0: off): policy decisions/s (one decision is
-one FAST chunk for one environment: VQ-encode the frame, decode the chunk with the KV cache). Output: a table on stdout, ``bench_train.json`` in the bench's run folder
+for a batch of ``--eval-envs`` of the benchmark's environments (100; 0: off): policy decisions/s
+(one decision is one FAST chunk for one environment: VQ-encode the frame, decode the chunk with
+the KV cache). Output: a table on stdout, ``bench_train.json`` in the bench's run folder
 (``paths.runs``), and that run's W&B mirror. Upstream artifacts (data, tokenizers, extractor,
 latent-action model) are built or reused with 2 training steps each: a decoder step's cost
 depends on their shapes, not their quality. Fine-tuning is timed from fresh weights
@@ -29,6 +30,7 @@ from __future__ import annotations
 import copy
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,18 +39,19 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import artifact_key, write_json_atomic
+from cowvla.benchmarks import get_benchmark
 from cowvla.config.compose import compose
 from cowvla.errors import UserError
 from cowvla.paths import ablation_names
 from cowvla.stages import finetune, pretrain
 from cowvla.stages.base import StageContext, plain
-from cowvla.stages.pipeline import run_pipeline, runs_root, store_for
+from cowvla.stages.pipeline import build_inputs, runs_root, store_for
 from cowvla.stages.registry import STAGES
-from cowvla.stages.vla_common import VLATraining
+from cowvla.stages.vla_common import VLASetup, VLATraining, train_setup
 from cowvla.tracking import start_run
 from cowvla.training import throughput
 from cowvla.training.batches import BatchOrder
-from cowvla.training.loop import pick_device, train
+from cowvla.training.loop import pick_device
 
 DEFAULT_VARIANTS = ("wo_la", "lapa_style", "villa_x_style", "univla_style", "cot_vla_style", "motion", "motion_cot")
 STAGE_MODULES = {"pretrain": pretrain, "finetune": finetune}
@@ -106,15 +109,12 @@ def stage_config(variant: str, stage: str, overrides: list[str]) -> DictConfig:
 
 def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> dict:
     """One (variant, stage): build/reuse its inputs, set it up, time the framework and the bare loop."""
-    outcomes = {}
-    for dep in STAGES[stage].inputs(cfg):
-        outcomes.update(run_pipeline(cfg, target=dep, log=lambda line: None))
-    inputs = {STAGES[d].name: outcomes[d].artifact for d in STAGES[stage].inputs(cfg)}
     device = pick_device(cfg.device)
-    ctx = StageContext(cfg=cfg, store=store_for(cfg), inputs=inputs, device=device)
-    prepared = STAGE_MODULES[stage].setup(ctx)
+    ctx = StageContext(cfg=cfg, store=store_for(cfg), inputs=build_inputs(cfg, stage, log=lambda line: None),
+                       device=device)
     total = opts["warmup"] + opts["steps"]
-    optim = OmegaConf.merge(prepared.optim, {"steps": total})
+    prepared = _timed_setup(ctx, stage, total)
+    optim = prepared.optim
     order = BatchOrder(len(prepared.sequences), optim.batch_size, cfg.seed)
     batches = [_to(prepared.make_batch(order.draw(s)), device) for s in range(total)]
     memory = throughput.PeakMemory(device)
@@ -131,16 +131,13 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
     del bare_model
 
     memory.reset()
-    result = _framework(cfg, stage, prepared, optim, work / f"{cfg.ablation}-{stage}", device)
+    result = _framework(ctx, stage, prepared, work / f"{cfg.ablation}-{stage}")
     peak_gb, base_gb = memory.read(), memory.base
     compared = {}
     if opts["compare"]:
-        lever = OmegaConf.merge(cfg, OmegaConf.from_dotlist(opts["compare"].split(",")))
-        other = STAGE_MODULES[stage].setup(StageContext(cfg=lever, store=ctx.store, inputs=inputs, device=device))
-        other_step = throughput.median_after(
-            _framework(lever, stage, other, optim, work / f"{cfg.ablation}-{stage}-compare", device).step_seconds,
-            opts["warmup"])
-        compared = {"compare": opts["compare"], "compare_step_s": other_step}
+        lever = replace(ctx, cfg=OmegaConf.merge(cfg, OmegaConf.from_dotlist(opts["compare"].split(","))))
+        other = _framework(lever, stage, _timed_setup(lever, stage, total), work / f"{cfg.ablation}-{stage}-compare")
+        compared = {"compare": opts["compare"], "compare_step_s": throughput.median_after(other.step_seconds, opts["warmup"])}
 
     step = throughput.median_after(result.step_seconds, opts["warmup"])
     bare_step = throughput.median_after(bare, opts["warmup"])
@@ -160,45 +157,45 @@ def measure(cfg: DictConfig, stage: str, opts: dict, peak: dict, work: Path) -> 
         "flops_per_step": flops, "mfu": flops / step / peak["flops_per_s"], "bare_mfu": flops / bare_step / peak["flops_per_s"],
         **({"profile": top} if top is not None else {}),
         **({**compared, "compare_speedup": step / compared["compare_step_s"]} if compared else {}),
-        **(policy_decisions(cfg, ctx, prepared.model, opts["eval-envs"]) if stage == "finetune" and opts["eval-envs"] else {}),
+        **(policy_decisions(ctx, prepared.model, opts["eval-envs"]) if stage == "finetune" and opts["eval-envs"] else {}),
     }
 
 
-def _framework(cfg: DictConfig, stage: str, prepared, optim, work: Path, device: torch.device):
-    """`cowvla.training.loop.train` as the stage runs it, its tracking local to the bench."""
-    local = OmegaConf.merge(cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
+def _timed_setup(ctx: StageContext, stage: str, steps: int) -> VLASetup:
+    """The stage's own setup, trained for ``steps`` steps."""
+    prepared = STAGE_MODULES[stage].setup(ctx)
+    return replace(prepared, optim=OmegaConf.merge(prepared.optim, {"steps": steps}))
+
+
+def _framework(ctx: StageContext, stage: str, prepared: VLASetup, work: Path):
+    """The stage's training loop (`vla_common.train_setup`) as the stage runs it, its tracking local to the bench."""
+    local = OmegaConf.merge(ctx.cfg, {"tracker": {"kind": "none", "mode": "disabled"}})
     with start_run(local, stage, "bench", work.parent / "runs") as run:
-        return train(VLATraining(prepared.model), prepared.make_batch, len(prepared.sequences), optim, work, run,
-                     seed=cfg.seed, device=device, desc=f"{cfg.ablation} {stage}", prefetch=cfg.perf.prefetch,
-                     cpu_bf16=cfg.perf.cpu_bf16)
+        return train_setup(replace(ctx, tracker=run), prepared, work)
 
 
-def policy_decisions(cfg: DictConfig, ctx: StageContext, model, num_envs: int, decisions: int = 3) -> dict:
-    """Decisions/s of the decoder's closed-loop policy for ``num_envs`` environments at once
-    (median over ``decisions`` decisions from the first frame; rendering not included)."""
-    from cowvla.envs.tabletop import TabletopVecEnv
-    from cowvla.envs.tabletop.tasks import suite_tasks
-    from cowvla.policy.vla_policy import VLAPolicy
-    from cowvla.stages.fast import TOKENIZER_DIR
-    from cowvla.stages.vla_common import text_ids
-    from cowvla.stages.vq import load_tokenizer
-    from cowvla.tokenizers.fast import FastTokenizer
-
-    ft = cfg.finetune
-    policy = VLAPolicy(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
-                       FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text_ids(ctx.input_path("data")),
-                       ft.n_keyframes, ft.chunk_len, ft.use_query)
-    tasks = suite_tasks(list(cfg.eval.suites), plain(cfg.benchmark.task_indices))
-    env = TabletopVecEnv([tasks[i % len(tasks)] for i in range(num_envs)], cfg.benchmark.image_size, cfg.benchmark.clutter)
-    obs = env.reset(range(num_envs))
+def policy_decisions(ctx: StageContext, model, num_envs: int, decisions: int = 3) -> dict:
+    """Decisions/s of the decoder's closed-loop policy for ``num_envs`` environments of the
+    benchmark at once (median over ``decisions`` decisions from the first frame; rendering not
+    included); nothing where the benchmark's simulator is not installed."""
+    cfg = ctx.cfg
+    benchmark = get_benchmark(cfg.benchmark)
+    if benchmark.simulator_missing() is not None:
+        return {}
+    policy = finetune.policy_of(ctx, model, benchmark)
+    tasks = benchmark.tasks(list(cfg.eval.suites), plain(cfg.benchmark.task_indices))
+    chosen = [tasks[i % len(tasks)] for i in range(num_envs)]
+    env = benchmark.make_env(chosen, cfg.benchmark.image_size)
+    obs = env.reset([benchmark.initial_states(task, 1)[0] for task in chosen])
     policy.reset(env.tasks)
     seconds = []
     for _ in range(decisions):
         began = time.perf_counter()
         policy.act(obs)  # an empty queue: all environments decide
         seconds.append(time.perf_counter() - began)
-        for _ in range(ft.chunk_len - 1):
+        for _ in range(cfg.finetune.chunk_len - 1):
             policy.act(obs)  # the rest of the chunk, open loop
+    env.close()
     decide = throughput.median_after(seconds, 0)
     return {"eval_envs": num_envs, "decision_s": decide, "decisions_per_s": num_envs / decide}
 
@@ -221,20 +218,7 @@ def table(rows: list[dict], peak: dict) -> str:
               f"{1e3 * r['step_s']:.1f} ms, x{r['compare_speedup']:.2f} the speed" for r in rows if "compare" in r]
     lines += [f"policy decisions/s, {r['eval_envs']} environments deciding together: {r['variant']} "
               f"{r['decisions_per_s']:.1f}" for r in rows if "decisions_per_s" in r]
-    lines += [f"  {line}" for line in targets(rows)]
     return "\n".join(lines)
-
-
-def targets(rows: list[dict]) -> list[str]:
-    """The issue's ratios, where this bench has the rows for them."""
-    out = [f"framework / bare <= 1.10: worst {max(r['overhead'] for r in rows):.3f}",
-           f"decoder MFU >= 35% of the matmul peak: best {max(r['mfu'] for r in rows):.1%}"]
-    by = {(r["variant"], r["stage"]): r for r in rows}
-    ours, world = by.get(("motion_cot", "pretrain")), by.get(("univla_style", "pretrain"))
-    if ours and world:
-        out.append(f"motion_cot / univla_style pretrain: samples/s x{ours['samples_per_s'] / world['samples_per_s']:.2f} "
-                   f"(target >= 2.5), step memory x{ours['step_memory_gb'] / world['step_memory_gb']:.2f} (target <= 0.5)")
-    return out
 
 
 def bench_train_command(args: list[str]) -> dict:
@@ -255,7 +239,7 @@ def bench_train_command(args: list[str]) -> dict:
                 rows.append(measure(cfg, stage, opts, peak, Path(scratch)))
     result = {"rows": rows, "matmul_peak": peak, "flop_method": throughput.FLOP_METHOD, "options": opts,
               "overrides": overrides, "preset": base.preset, "device": str(pick_device(base.device)),
-              "torch_threads": torch.get_num_threads(), "targets": targets(rows) if rows else [],
+              "torch_threads": torch.get_num_threads(),
               "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
     key = artifact_key("bench", {"options": opts, "overrides": overrides}, {}, version=1)
     with start_run(base, "bench", key, runs_root(base)) as run:

@@ -34,7 +34,7 @@ def usage() -> str:
 
 
 def import_command(args: list[str]) -> int:
-    from cowvla.data.libero_hdf5 import import_libero
+    from cowvla.benchmarks.libero_import import import_libero
 
     if not args or args[0] not in IMPORT_FORMATS:
         raise UserError(f"data import: expected a format, one of {', '.join(IMPORT_FORMATS)} ({IMPORT_USAGE})")
@@ -51,7 +51,7 @@ def import_command(args: list[str]) -> int:
             overrides.append(arg)
         else:
             paths.append(arg)
-    compose(overrides)  # the import reads no config, but a misspelt override still says so
+    compose(overrides, writes=False)  # the import reads no config, but a misspelt override still says so
     if not paths or out is None:
         raise UserError(f"data import libero: expected files and --out DIR ({IMPORT_USAGE})")
     report = import_libero(paths, Path(out), drop_noops=drop_noops)

@@ -1,4 +1,5 @@
-"""``cowvla eval``: score a policy (scripted / expert_chunks / random / replay / a trained checkpoint) on every suite.
+"""``cowvla eval``: score a policy (scripted / expert_chunks / random / replay / a trained checkpoint /
+one served by ``cowvla serve``) on every suite.
 
 ``policy=…`` and ``checkpoint=…`` are shorthands for ``eval.policy`` / ``eval.checkpoint``.
 """
@@ -24,7 +25,8 @@ def usage() -> str:
     return (
         f"usage: cowvla eval [policy={'|'.join(POLICIES)}] [checkpoint=DIR] [OVERRIDES ...]\n\n"
         "Score a policy on the fixed initial states of every suite (Wilson 95% intervals).\n"
-        "checkpoint=DIR takes a finetune artifact directory; without it, the variant's own chain is built."
+        "checkpoint=DIR takes a finetune artifact directory; without it, the variant's own chain is built.\n"
+        "policy=remote eval.remote=ws://HOST:PORT evaluates a policy that `cowvla serve` serves there."
     )
 
 

@@ -85,7 +85,7 @@ def run(args: list[str]) -> int:
         action = args[0]
         if len(args) < 2 or "=" in args[1]:
             raise UserError(f"runs {action}: expected a run id (cowvla runs {action} RUN [OVERRIDES ...])")
-        now = compose(args[2:])
+        now = compose(args[2:], writes=action == "rerun")
         run_dir = find_run(Path(now.paths.root) / now.paths.runs, args[1], action)
         info = json.loads((run_dir / "run.json").read_text())
         if action == "show":
@@ -104,7 +104,7 @@ def run(args: list[str]) -> int:
     flags = [o for o in overrides if o.startswith("-")]
     if flags:
         raise UserError(f"unknown option {flags[0]}; expected --group, --ablation, --stage or --format")
-    cfg = compose(overrides)
+    cfg = compose(overrides, writes=False)
     frame = load_runs(Path(cfg.paths.root) / cfg.paths.runs)
     frame = filter_runs(frame, group=known.group, ablation=known.ablation, stage=known.stage)
     print(format_runs(frame, known.format))

@@ -26,8 +26,7 @@ from cowvla.config.schema import register_schema
 from cowvla.errors import UserError
 from cowvla.paths import config_dir, sweep_names
 from cowvla.stages.pipeline import plan_keys, run_pipeline
-from cowvla.stages.registry import check_choices
-from cowvla.stages.sweeps import load_sweep, results_table, run_configs, sweep_points
+from cowvla.config.sweeps import load_sweep, results_table, run_configs, sweep_points
 from cowvla.tracking import start_run
 
 LAUNCHERS = ("serial", "joblib", "submitit_local", "slurm")
@@ -171,7 +170,7 @@ def _hydra_multirun(name: str, spec: DictConfig, overrides: list[str], launcher:
 
 
 def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
-    from analysis.tables import success_table, write_measures, write_seed_spread, write_table
+    from cowvla._analysis.tables import success_table, write_measures, write_seed_spread, write_table
 
     long = results_table(name, spec, overrides)
     if long.empty:
@@ -189,7 +188,7 @@ def write_results(name: str, spec: DictConfig, overrides: list[str]) -> None:
         print(spread[1].read_text())
     print("tables:", *(str(f) for f in (files.csv, files.md, files.tex, measures_csv, measures_md, *spread)))
     if "plot" in spec:
-        from analysis.data_efficiency import plot_data_efficiency
+        from cowvla._analysis.data_efficiency import plot_data_efficiency
 
         figure = plot_data_efficiency(long, spec.plot.x, spec.plot.lines, out, name)
         print(f"figure: {figure.png}")
@@ -225,8 +224,10 @@ def run(args: list[str]) -> int:
         return 0
     if not multirun:
         raise UserError(f"sweep {name}: add -m to run it, or --plan to list its runs")
-    cfg = compose([*spec.get("base", []), *overrides])  # fails fast on bad overrides, before Hydra starts
-    check_choices(cfg)
+    # Every run's config is checked before Hydra starts (an Optuna study's trials are not known yet).
+    cfg = compose([*spec.get("base", []), *overrides])
+    if "optuna" not in spec:
+        run_configs(name, spec, overrides)
     _hydra_multirun(name, spec, overrides, launcher, Path(cfg.paths.root))
     if "optuna" not in spec:
         write_results(name, whole, overrides)  # every finished run, not only this call's

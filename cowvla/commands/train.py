@@ -9,6 +9,9 @@ and the whole comparison is written to ``<paths.root>/summaries/<experiment>/<ab
 Rows a benchmark cannot run (the tabletop expert on LIBERO) are left out. Where the benchmark's
 simulator is not installed (LIBERO without ``.[libero]``) the chain stops after ``finetune``,
 without the learning curve, and says how to evaluate the checkpoint elsewhere.
+
+The pipeline (and with it torch) is imported by the functions that run it, so ``cowvla train
+--help`` answers at once.
 """
 
 from __future__ import annotations
@@ -20,11 +23,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.artifacts import write_json_atomic
-from cowvla.benchmarks import get_benchmark
-from cowvla.config.compose import compose
 from cowvla.paths import ablation_names
-from cowvla.stages.pipeline import run_pipeline
-from cowvla.training import distributed
 
 BASELINES = ("scripted", "expert_chunks", "random")
 
@@ -61,6 +60,8 @@ def comparison_table(columns: dict[str, dict], measure: str = "success") -> str:
 
 def _baseline(cfg: DictConfig, policy: str) -> tuple[dict, dict]:
     """The policy's eval summary, and the training budget of its reference stage (if any)."""
+    from cowvla.stages.pipeline import run_pipeline
+
     base = OmegaConf.merge(cfg, {"eval": {"policy": policy, "n_videos": 0}})
     outcomes = run_pipeline(base, target="eval", log=lambda line: print(line) if "[ran" in line else None)
     summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
@@ -103,6 +104,9 @@ def _ran_line(outcomes: dict) -> str:
 
 def _train_without_simulator(cfg: DictConfig, name: str, reason: str) -> int:
     """The chain up to ``finetune``: what can be built where the benchmark's simulator is missing."""
+    from cowvla.stages.pipeline import run_pipeline
+    from cowvla.training import distributed
+
     if _is_main():
         print(f"note: {reason}; the chain stops after finetune, without the learning curve")
     cfg = OmegaConf.merge(cfg, {"finetune": {"curve_every": 0}})
@@ -124,6 +128,11 @@ def _is_main() -> bool:
 
 
 def run(overrides: list[str]) -> int:
+    from cowvla.benchmarks import get_benchmark
+    from cowvla.config.compose import compose
+    from cowvla.stages.pipeline import run_pipeline
+    from cowvla.training import distributed
+
     cfg = compose(overrides)
     name = cfg.ablation or "trained"
     if _is_main():

@@ -34,6 +34,7 @@ def wire_model(view: ws.Workspace | wr.Report):
 def write_definition(path: Path, view: ws.Workspace | wr.Report, group: str, entity: str | None) -> Path:
     kind = "workspace" if isinstance(view, ws.Workspace) else "report"
     model = wire_model(view).model_dump(mode="json", by_alias=True, exclude_none=True)
+    path.parent.mkdir(parents=True, exist_ok=True)  # an experiment's first definitions make its folder
     write_json_atomic(path, {"format": FORMAT, "kind": kind, "group": group, "entity": entity,
                              "project": view.project, "model": model})
     return path

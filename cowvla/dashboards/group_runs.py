@@ -7,6 +7,7 @@ Read from the local run files (``run.json``, ``metrics.jsonl``, ``summary.json``
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from cowvla.errors import UserError
 from cowvla.paths import sweep_names
-from cowvla.stages.sweeps import load_sweep
+from cowvla.config.sweeps import load_sweep
 from cowvla.tracking.registry import load_runs
 
 STEP_KEYS = {"step", "time"}
@@ -47,8 +48,12 @@ class GroupRuns:
 
     @property
     def row_keys(self) -> list[str]:
-        """Config keys that tell the table's rows apart: the sweep's ``rows``, else the ablation."""
-        return list(self.sweep.rows) if self.sweep is not None and "rows" in self.sweep else ["ablation"]
+        """Config keys that tell the table's rows apart: the sweep's ``rows``; in an experiment, the
+        ablation and, where its evaluations score several policies (`cowvla train`'s baselines), the policy."""
+        if self.sweep is not None and "rows" in self.sweep:
+            return list(self.sweep.rows)
+        policies = {self.configs[run].eval.policy for run in self.of_stage("eval")}
+        return ["ablation", *(["eval.policy"] if len(policies) > 1 else [])]
 
     @property
     def stages(self) -> list[str]:
@@ -97,7 +102,8 @@ def load_group(cfg: DictConfig, name: str) -> GroupRuns:
         history[run_id] = list(dict.fromkeys(k for row in _jsonl(folder / "metrics.jsonl") for k in row if k not in STEP_KEYS))
         summary_file = folder / "summary.json"
         summary[run_id] = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
-        media[run_id] = [(row["name"], Path(row["path"])) for row in _jsonl(folder / "media.jsonl")]
+        # relative to the run folder (an absolute path, as older runs wrote, is kept as it is)
+        media[run_id] = [(row["name"], Path(os.path.normpath(folder / row["path"]))) for row in _jsonl(folder / "media.jsonl")]
         tables[run_id] = sorted(p.stem for p in folder.glob("*.csv"))
         configs[run_id] = OmegaConf.load(folder / "config.yaml")
     sweep = load_sweep(name) if name in sweep_names() else None

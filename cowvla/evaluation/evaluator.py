@@ -208,14 +208,19 @@ def _run_batch(policy: Policy, benchmark: Benchmark, tasks: list[TaskSpec], stat
     if isinstance(policy, PrivilegedPolicy):
         policy.bind(env)
     policy.reset(tasks)
-    frames = {b: [obs.image[b]] for b in film}
+    frames: dict[int, list[np.ndarray]] = {b: [] for b in film}
+
+    def record(members: list[int]) -> None:
+        if members:
+            for b, frame in zip(members, obs.main_views(members)):
+                frames[b].append(frame)
+
+    record(film)
     done = env.done
     while not done.all():
         running = ~done
         obs, success, done = env.step(policy.act(obs))
-        for b in film:
-            if running[b]:
-                frames[b].append(obs.image[b])
+        record([b for b in film if running[b]])
     measures = env.measures()
     env.close()
     return _BatchOutcome(env.success, obs.step, measures["progress"], measures["grasped_target"],

@@ -1,7 +1,9 @@
 """The policy contract of the evaluator, and the reference policies.
 
 LeRobot-style: ``reset(tasks)`` at the start of a batch of episodes, then ``act(obs)`` every
-step, returning ``(B, action_dim)`` actions; a chunked policy keeps its own action queue.
+step, returning ``(B, action_dim)`` actions. A chunked policy (`ChunkPolicy`) also says what it
+decides at once, ``act_chunk(obs)``: the next n actions of every environment, which
+`OpenLoopChunks` hands out one step at a time (in process, and behind ``cowvla serve``).
 Tasks and observations are the benchmark contract's (`cowvla.benchmarks`).
 A policy that reads the simulator's true state (the scripted expert) additionally has
 ``bind(env)``: the evaluator hands it the environment before ``reset``. Learned policies never
@@ -12,12 +14,13 @@ from __future__ import annotations
 
 import copy
 from collections import defaultdict
-from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
 from cowvla.benchmarks import Observation, TaskSpec
 from cowvla.data.episode import Episode
+from cowvla.envs.privileged import ReadsEnvironment
 from cowvla.envs.tabletop import ACTION_DIM, ScriptedExpert, TabletopVecEnv
 from cowvla.envs.tabletop.collect import STOP_ACTION
 
@@ -35,39 +38,32 @@ class Policy(Protocol):
 
 
 @runtime_checkable
+class ChunkPolicy(Policy, Protocol):
+    def act_chunk(self, obs: Observation) -> np.ndarray:
+        """``(B, n, action_dim)`` actions in [-1, 1] for the next n steps, decided on ``obs``."""
+
+
+class OpenLoopChunks:
+    """`Policy.act` of a `ChunkPolicy`: decide a chunk whenever the last one is spent, then hand
+    it out one step at a time, open loop (the observations in between are not looked at)."""
+
+    _chunk: np.ndarray | None = None
+
+    def clear_chunk(self) -> None:
+        """Drop what is left of the current chunk (every ``reset`` does)."""
+        self._chunk = None
+
+    def act(self, obs: Observation) -> np.ndarray:
+        if self._chunk is None or self._chunk.shape[1] == 0:
+            self._chunk = self.act_chunk(obs)
+        action, self._chunk = self._chunk[:, 0], self._chunk[:, 1:]
+        return action
+
+
+@runtime_checkable
 class PrivilegedPolicy(Policy, Protocol):
     def bind(self, env: TabletopVecEnv) -> None:
         """Receive the environment (reset already) whose true state the policy may read."""
-
-
-class ReadsEnvironment:
-    """What the privileged policies share: the environment `bind` hands them, and a `reset`
-    that refuses tasks other than the ones that environment runs."""
-
-    _env: TabletopVecEnv | None = None
-
-    def bind(self, env: TabletopVecEnv) -> None:
-        self._env = env
-
-    def reset(self, tasks: Sequence[TaskSpec]) -> None:
-        if self._env is None or tuple(tasks) != self._env.tasks:
-            raise RuntimeError(f"{type(self).__name__} must be bound to the environment running these tasks; "
-                               "call bind(env) first")
-
-
-class ScriptedPolicy(ReadsEnvironment):
-    """The tabletop's scripted expert as a policy (privileged: it reads the environment's state).
-
-    Parameters:
-        seed, noise, perturb_prob, perturb_scale: as for `ScriptedExpert`; the *executed*
-            actions are returned, so perturbations, if any, take effect.
-    """
-
-    def __init__(self, seed: int = 0, noise: float = 0.1, perturb_prob: float = 0.0, perturb_scale: float = 0.5):
-        self._expert = ScriptedExpert(seed, noise=noise, perturb_prob=perturb_prob, perturb_scale=perturb_scale)
-
-    def act(self, obs: Observation) -> np.ndarray:
-        return self._expert.act(self._env)[1]
 
 
 class ExpertChunkPolicy(ReadsEnvironment):
@@ -84,15 +80,20 @@ class ExpertChunkPolicy(ReadsEnvironment):
         fast: the tokenizer the learned policy decodes with; None executes the raw chunks.
         chunk_len: steps per chunk (the decoder's l_a).
         seed: the expert's seed, as for `ScriptedExpert`.
+        lookahead: ``(env, chunk_len) -> (B, chunk_len, A)``, another benchmark's expert planning
+            from the environment's state (`Benchmark.expert_lookahead`); None: the tabletop's
+            expert on a copy of the environment.
     """
 
-    def __init__(self, fast: "FastTokenizer | None" = None, chunk_len: int = 10, seed: int = 0):
+    def __init__(self, fast: "FastTokenizer | None" = None, chunk_len: int = 10, seed: int = 0,
+                 lookahead: "Callable[[Any, int], np.ndarray] | None" = None):
         if chunk_len < 1:
             raise ValueError(f"chunk_len {chunk_len} must be >= 1")
         if fast is not None and fast.chunk_length != chunk_len:
             raise ValueError(f"the FAST tokenizer encodes chunks of {fast.chunk_length} steps; chunk_len is {chunk_len}")
         self._fast, self._chunk_len = fast, chunk_len
         self._expert = ScriptedExpert(seed, noise=0.0)
+        self._lookahead = lookahead or self._tabletop_lookahead
 
     def reset(self, tasks: Sequence[TaskSpec]) -> None:
         super().reset(tasks)
@@ -105,15 +106,19 @@ class ExpertChunkPolicy(ReadsEnvironment):
         self._t += 1
         return action
 
-    def _plan_chunk(self) -> np.ndarray:
-        """``(B, chunk_len, ACTION_DIM)``: the expert's next steps from the current state."""
-        lookahead = copy.deepcopy(self._env)
+    def _tabletop_lookahead(self, env: TabletopVecEnv, chunk_len: int) -> np.ndarray:
+        """``(B, chunk_len, ACTION_DIM)``: the tabletop expert's next steps, run on a copy of ``env``."""
+        lookahead = copy.deepcopy(env)
         steps = []
-        for _ in range(self._chunk_len):
+        for _ in range(chunk_len):
             label, _ = self._expert.act(lookahead)  # noise-free: executed == label
             lookahead.step(label)
             steps.append(label)
-        chunk = np.stack(steps, axis=1)
+        return np.stack(steps, axis=1)
+
+    def _plan_chunk(self) -> np.ndarray:
+        """``(B, chunk_len, A)``: the expert's next steps from the current state, through the interface."""
+        chunk = self._lookahead(self._env, self._chunk_len)
         if self._fast is not None:
             chunk = self._fast.decode(self._fast.encode(chunk), strict=True)
         return np.clip(chunk, -1.0, 1.0).astype(np.float32)

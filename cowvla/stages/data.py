@@ -45,7 +45,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     for name in SPLITS:
         episodes = data.splits[name]
         shutil.rmtree(out / name, ignore_errors=True)  # what a killed or disk-full earlier attempt left
-        write_dataset(out / name, episodes, fps=data.fps, robot_type=data.robot_type)
+        write_dataset(out / name, episodes, fps=data.fps, robot_type=data.robot_type, state_names=data.state_names)
         metrics[f"{name}/episodes"] = len(episodes)
         metrics[f"{name}/frames"] = sum(e.length for e in episodes)
     metrics.update(data.metrics)

@@ -6,7 +6,9 @@ finetune artifact given as ``eval.checkpoint``); ``scripted`` — the expert; ``
 ``expert_chunks`` — the noise-free expert's chunks of ``finetune.chunk_len`` steps sent
 through the run's FAST tokenizer and executed open loop (the action interface's ceiling);
 ``state_bc`` / ``pixel_bc`` — the reference policies of the learnability ladder (their stages
-train them first when their artifacts are missing).
+train them first when their artifacts are missing); ``remote`` — a policy served by ``cowvla serve``
+at ``eval.remote`` (``ws://HOST:PORT``), identified in the artifact key by the served artifact's
+key and its decoding settings, not by the address.
 Writes ``summary.json`` (per task, per suite, average; counts and Wilson 95% intervals),
 ``episodes.csv``, ``table.txt`` and a few rollout videos, and logs them to W&B.
 ``eval.initial_states=demos`` starts every episode from a demo's own initial state instead
@@ -27,7 +29,8 @@ from omegaconf import DictConfig
 from cowvla.artifacts import Artifact
 from cowvla.benchmarks import get_benchmark
 from cowvla.data.lerobot import LeRobotDataset
-from cowvla.evaluation import ExpertChunkPolicy, Policy, RandomPolicy, ReplayPolicy, ScriptedPolicy, evaluate
+from cowvla.errors import UserError
+from cowvla.evaluation import ExpertChunkPolicy, Policy, RandomPolicy, ReplayPolicy, evaluate
 from cowvla.stages.base import StageContext, plain
 from cowvla.stages.fast import TOKENIZER_DIR
 from cowvla.stages.reference_bc import load_reference_policy
@@ -49,14 +52,28 @@ def checkpoint(cfg: DictConfig) -> Artifact:
 
 
 def config_slice(cfg: DictConfig) -> dict:
-    out = {"eval": plain(cfg.eval), "image_size": cfg.benchmark.image_size, "seed": cfg.seed,
+    # eval.remote is only an address: what is served there is hashed instead (below)
+    ev = {k: v for k, v in plain(cfg.eval).items() if k != "remote"}
+    out = {"eval": ev, "image_size": cfg.benchmark.image_size, "seed": cfg.seed,
            "task_indices": plain(cfg.benchmark.task_indices), "clutter": cfg.benchmark.clutter}
     if cfg.benchmark.kind != "tabletop":
         out["benchmark"] = plain(cfg.benchmark)
     if cfg.eval.policy == "checkpoint" and cfg.eval.checkpoint is not None:
         out["eval"] = {**out["eval"], "checkpoint": None}  # the artifact's key, not its path, identifies it
         out["checkpoint_key"] = checkpoint(cfg).key
+    if cfg.eval.policy == "remote":
+        out["served"] = _served(cfg)
     return out
+
+
+def _served(cfg: DictConfig) -> dict:
+    """What the server at ``eval.remote`` serves: the artifact and the decoding that decide its actions."""
+    from cowvla.serving import PolicyClient
+
+    if not cfg.eval.remote:
+        raise UserError("eval.policy=remote: expected eval.remote=ws://HOST:PORT, the address `cowvla serve` prints")
+    with PolicyClient(cfg.eval.remote) as client:
+        return {k: client.metadata[k] for k in ("policy", "artifact_key", "temperature", "seed")}
 
 
 @dataclass(frozen=True)
@@ -69,7 +86,8 @@ class EvalPolicy:
 
 def _expert_chunks(ctx: StageContext) -> Policy:
     fast = FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR)
-    return ExpertChunkPolicy(fast, ctx.cfg.finetune.chunk_len, seed=ctx.cfg.seed)
+    lookahead = get_benchmark(ctx.cfg.benchmark).expert_lookahead()
+    return ExpertChunkPolicy(fast, ctx.cfg.finetune.chunk_len, seed=ctx.cfg.seed, lookahead=lookahead)
 
 
 def _replay(ctx: StageContext) -> Policy:
@@ -87,14 +105,22 @@ def _checkpoint(ctx: StageContext) -> Policy:
                        benchmark=get_benchmark(ctx.cfg.benchmark))
 
 
+def _remote(ctx: StageContext) -> Policy:
+    from cowvla.serving import PolicyClient
+
+    benchmark = get_benchmark(ctx.cfg.benchmark)
+    return PolicyClient(ctx.cfg.eval.remote, frames=benchmark.frames, views=benchmark.views)
+
+
 POLICIES: dict[str, EvalPolicy] = {
     "checkpoint": EvalPolicy(_checkpoint, lambda cfg: ["finetune"] if cfg.eval.checkpoint is None else []),
-    "scripted": EvalPolicy(lambda ctx: ScriptedPolicy(seed=ctx.cfg.seed)),
+    "scripted": EvalPolicy(lambda ctx: get_benchmark(ctx.cfg.benchmark).scripted_policy(ctx.cfg.seed)),
     "expert_chunks": EvalPolicy(_expert_chunks, lambda cfg: ["fast"]),
     "random": EvalPolicy(lambda ctx: RandomPolicy(seed=ctx.cfg.seed, action_dim=get_benchmark(ctx.cfg.benchmark).action_dim)),
     "replay": EvalPolicy(_replay, lambda cfg: ["data"]),
     "state_bc": EvalPolicy(lambda ctx: load_reference_policy(ctx, "state_bc"), lambda cfg: ["data", "state_bc"]),
     "pixel_bc": EvalPolicy(lambda ctx: load_reference_policy(ctx, "pixel_bc"), lambda cfg: ["data", "pixel_bc"]),
+    "remote": EvalPolicy(_remote),
 }
 
 
@@ -113,9 +139,13 @@ def build(ctx: StageContext, out: Path) -> dict:
     elif ev.initial_states == "validation":
         initial_states = {t.global_index: benchmark.initial_states(t, ev.episodes_per_task, "validation")
                           for t in benchmark.tasks(list(ev.suites), task_indices)}
-    result = evaluate(policy, list(ev.suites), ev.episodes_per_task, ctx.cfg.benchmark.image_size, ev.batch_size,
-                      video_dir=out / "videos", n_videos=ev.n_videos, initial_states=initial_states,
-                      task_indices=task_indices, benchmark=benchmark)
+    try:
+        result = evaluate(policy, list(ev.suites), ev.episodes_per_task, ctx.cfg.benchmark.image_size, ev.batch_size,
+                          video_dir=out / "videos", n_videos=ev.n_videos, initial_states=initial_states,
+                          task_indices=task_indices, benchmark=benchmark)
+    finally:
+        if hasattr(policy, "close"):  # a remote policy's connection
+            policy.close()
     summary = result.summary()
     if hasattr(policy, "decode_stats"):
         summary["decoding"] = policy.decode_stats

@@ -12,6 +12,9 @@ of the model during training (see `cowvla.policy.learning_curve`).
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +26,7 @@ from cowvla.benchmarks import Benchmark, get_benchmark
 from cowvla.data.frames import SplitFrames, load_split
 from cowvla.data.samplers import keyframe_windows
 from cowvla.errors import UserError
+from cowvla.models.vla.decoder import VLADecoder
 from cowvla.models.vla.sequences import build_finetune
 from cowvla.policy.learning_curve import CURVE_FILE, LearningCurve
 from cowvla.policy.vla_policy import VLAPolicy
@@ -35,9 +39,8 @@ from cowvla.stages.vla_common import (
 )
 from cowvla.stages.vq import load_tokenizer, load_tokens
 from cowvla.tokenizers.fast import FastTokenizer
-from cowvla.tokenizers.text import TextIds
 
-VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+VERSION = 2  # of what this stage computes: bump it when that changes (it enters the artifact key)
 
 
 def from_pretrain(cfg: DictConfig) -> bool:
@@ -153,7 +156,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     # The learning curve is rank 0's: the other ranks of a torchrun job only train.
     curve = None
     if ft.curve_every > 0 and ctx.world.main:
-        curve = _learning_curve(ctx, prepared.model, text_ids(ctx.input_path("data")), out)
+        curve = _learning_curve(ctx, prepared.model, out)
     result = train_setup(ctx, prepared, out, on_checkpoint=curve)
     if curve is not None:
         curve(ft.optim.steps, force=True)
@@ -163,30 +166,51 @@ def build(ctx: StageContext, out: Path) -> dict:
     return training_metrics(prepared.sequences, prepared.model, result, ft.optim.batch_size)
 
 
+def policy_maker(finetune: Artifact, device: torch.device | str = "cpu") -> Callable[..., VLAPolicy]:
+    """Load a ``finetune`` artifact's decoder and the tokenizers of its own inputs once; the
+    function returned builds policies over them (keyword arguments ``temperature``, ``seed``,
+    ``frames`` as for `VLAPolicy`), each with its own episodes and sampling generator."""
+    decoder, meta = load_decoder(finetune.path, device)
+    return _policy_maker(decoder, lambda stage: finetune.input(stage).path, device, meta)
+
+
+def trained_views(finetune: Artifact) -> list[str]:
+    """The camera views of every keyframe the artifact's decoder was trained on, in order."""
+    return list(json.loads((finetune.path / VLA_META).read_text()).get("views", ["image"]))
+
+
 def load_policy(finetune: Artifact, device: torch.device | str = "cpu", temperature: float = 0.0,
                 seed: int = 0, benchmark: Benchmark | None = None) -> VLAPolicy:
     """The closed-loop policy of a ``finetune`` artifact, with the tokenizers of its own inputs,
     seeing ``benchmark``'s camera views (None: the one image of the tabletop world)."""
-    decoder, meta = load_decoder(finetune.path, device)
-    trained = list(meta.get("views", ["image"]))
+    trained = trained_views(finetune)
     given = list(benchmark.views) if benchmark is not None else ["image"]
     if len(trained) != len(given):
         raise UserError(f"{finetune.path}: the decoder was trained on camera views {trained}; benchmark.views gives {given}")
-    return VLAPolicy(decoder, load_tokenizer(finetune.input("vq").path, device),
-                     FastTokenizer.load(finetune.input("fast").path / TOKENIZER_DIR), text_ids(finetune.input("data").path),
-                     int(meta["n_keyframes"]), int(meta["chunk_len"]), bool(meta["use_query"]), temperature, seed,
-                     frames=benchmark.frames if benchmark is not None else None)
+    return policy_maker(finetune, device)(temperature=temperature, seed=seed,
+                                          frames=benchmark.frames if benchmark is not None else None)
 
 
-def _learning_curve(ctx: StageContext, model, text: TextIds, out: Path) -> LearningCurve:
+def policy_of(ctx: StageContext, model: VLADecoder, benchmark: Benchmark) -> VLAPolicy:
+    """The closed-loop policy of a decoder this stage is training (greedy), with its inputs' tokenizers."""
+    return _policy_maker(model, ctx.input_path, ctx.device, ctx.cfg.finetune)(frames=benchmark.frames)
+
+
+def _policy_maker(decoder: VLADecoder, input_path: Callable[[str], Path], device: torch.device | str,
+                  window: Mapping) -> Callable[..., VLAPolicy]:
+    """Policies over ``decoder`` with the tokenizers of the ``vq``, ``fast`` and ``data`` artifacts
+    ``input_path`` finds; ``window`` gives ``n_keyframes``, ``chunk_len`` and ``use_query``."""
+    return partial(VLAPolicy, decoder, load_tokenizer(input_path("vq"), device),
+                   FastTokenizer.load(input_path("fast") / TOKENIZER_DIR), text_ids(input_path("data")),
+                   int(window["n_keyframes"]), int(window["chunk_len"]), bool(window["use_query"]))
+
+
+def _learning_curve(ctx: StageContext, model: VLADecoder, out: Path) -> LearningCurve:
     cfg, ft = ctx.cfg, ctx.cfg.finetune
     benchmark = get_benchmark(cfg.benchmark)
-    policy = VLAPolicy(model, load_tokenizer(ctx.input_path("vq"), ctx.device),
-                       FastTokenizer.load(ctx.input_path("fast") / TOKENIZER_DIR), text, ft.n_keyframes, ft.chunk_len,
-                       ft.use_query, frames=benchmark.frames)
-    return LearningCurve(policy, list(cfg.eval.suites), ft.curve_episodes_per_task, cfg.benchmark.image_size,
-                         ft.curve_every, out / CURVE_FILE, ctx.tracker, plain(cfg.benchmark.task_indices),
-                         benchmark=benchmark)
+    return LearningCurve(policy_of(ctx, model, benchmark), list(cfg.eval.suites), ft.curve_episodes_per_task,
+                         cfg.benchmark.image_size, ft.curve_every, out / CURVE_FILE, ctx.tracker,
+                         plain(cfg.benchmark.task_indices), benchmark=benchmark)
 
 
 def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:
@@ -194,7 +218,5 @@ def _latent_dim(ctx: StageContext, latents: np.ndarray | None) -> int:
     if latents is not None:
         return int(latents.shape[1])
     if from_pretrain(ctx.cfg):
-        import json
-
         return int(json.loads((ctx.input_path("pretrain") / VLA_META).read_text())["latent_dim"])
     return 0

@@ -23,7 +23,7 @@ from cowvla.data.frames import SplitFrames, load_split, to_tensor
 from cowvla.data.samplers import window_starts
 from cowvla.training.loop import train
 
-VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+VERSION = 2  # of what this stage computes: bump it when that changes (it enters the artifact key)
 
 ENCODE_BATCH = 128
 NONE = "none"  # lam.kind of a variant without a latent-action model
@@ -77,7 +77,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     video = load_split(ctx.input_path("data") / "video")
     rows = clip_rows(video, cfg)
     result = train(model, lambda draw: _batch(video, rows[draw.indices]), len(rows), cfg.lam.optim, out, ctx.tracker,
-                   seed=cfg.seed, device=ctx.device, desc=f"lam {kind}", cpu_bf16=cfg.perf.cpu_bf16)
+                   seed=cfg.seed, perf=cfg.perf, device=ctx.device, desc=f"lam {kind}")
     model.eval()
     ids = []
     for i in tqdm(range(0, len(rows), ENCODE_BATCH), desc="lam ids", leave=False):

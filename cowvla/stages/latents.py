@@ -37,11 +37,20 @@ NAME = "latents"
 ENCODE_BATCH = 16
 NO_TARGET = "none"  # pretrain.target of a variant whose query regresses nothing
 
-# pretrain.target -> (extractor, its encoding) -> (B, D): what the motion query regresses
-TARGETS: dict[str, Callable] = {
-    "motion": lambda extractor, enc: extractor.z_m(enc),  # z_m (VidTwin)
-    "structure": lambda extractor, enc: enc.z_s.flatten(1),  # z_s (VidTwin)
-    "wan": lambda extractor, enc: extractor.z(enc),  # the Wan 2.1 VAE latent z
+
+@dataclass(frozen=True)
+class Target:
+    """One ``pretrain.target``: the ``lme.kind`` that encodes it, and ``(extractor, its encoding)
+    -> (B, D)``, what the motion query regresses."""
+
+    extractor: str
+    latent: Callable
+
+
+TARGETS: dict[str, Target] = {
+    "motion": Target("vidtwin", lambda extractor, enc: extractor.z_m(enc)),  # z_m
+    "structure": Target("vidtwin", lambda extractor, enc: enc.z_s.flatten(1)),  # z_s
+    "wan": Target("wan", lambda extractor, enc: extractor.z(enc)),  # the Wan 2.1 VAE latent z
 }
 
 
@@ -72,7 +81,7 @@ def encode_targets(extractor, target: str, split: SplitFrames, rows: np.ndarray,
     out = []
     for i in tqdm(range(0, len(rows), ENCODE_BATCH), desc=f"latents ({target})", leave=False):
         clip = to_tensor(split.frames[rows[i : i + ENCODE_BATCH]]).movedim(1, 2).to(device)  # (B, 3, f, H, W)
-        out.append(TARGETS[target](extractor, extractor.encode(clip)).float().cpu().numpy())
+        out.append(TARGETS[target].latent(extractor, extractor.encode(clip)).float().cpu().numpy())
     return np.concatenate(out)
 
 

@@ -34,7 +34,7 @@ from cowvla.models.pretrained import load_pretrained
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.training.loop import Adversary, train
 
-VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+VERSION = 2  # of what this stage computes: bump it when that changes (it enters the artifact key)
 
 CLIP = "clip"  # batch key: (B, 3, f, H, W) in [-1, 1]
 GENERIC_MODEL_DIR = "generic_model"  # the extractor after the generic-video phase
@@ -112,8 +112,8 @@ def _train_on(training: VAETraining, split: SplitFrames, starts: np.ndarray, f: 
 
     adversary = (Adversary(training.loss.discriminator, training.discriminator_losses, disc_lr)
                  if training.loss.discriminator is not None else None)
-    return train(training, make_batch, len(starts), optim, work, ctx.tracker, seed=ctx.cfg.seed,
-                 device=ctx.device, adversary=adversary, desc=desc, cpu_bf16=ctx.cfg.perf.cpu_bf16)
+    return train(training, make_batch, len(starts), optim, work, ctx.tracker, seed=ctx.cfg.seed, perf=ctx.cfg.perf,
+                 device=ctx.device, adversary=adversary, desc=desc)
 
 
 def build(ctx: StageContext, out: Path) -> dict:

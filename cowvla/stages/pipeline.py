@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from cowvla.artifacts import SCRATCH_DIR, Artifact, ArtifactStore, artifact_key
 from cowvla.errors import UserError
 from cowvla.stages.base import Stage, StageContext
-from cowvla.stages.registry import STAGE_NAMES, STAGE_ORDER, STAGES, check_choices
+from cowvla.stages.registry import STAGE_ORDER, STAGES
 from cowvla.tracking import start_run
 from cowvla.training import distributed
 from cowvla.training.distributed import SINGLE, World
@@ -70,7 +70,6 @@ def _by_stage(stage_inputs: list[str], done: dict) -> dict:
 
 def plan_keys(cfg: DictConfig, target: str = "eval") -> dict[str, str]:
     """Node → artifact key for this config, without building anything."""
-    check_choices(cfg)
     keys: dict[str, str] = {}
     for name in required_stages(cfg, target):
         stage = STAGES[name]
@@ -79,10 +78,16 @@ def plan_keys(cfg: DictConfig, target: str = "eval") -> dict[str, str]:
     return keys
 
 
+def build_inputs(cfg: DictConfig, node: str, log=print) -> dict[str, Artifact]:
+    """The artifacts ``node`` reads, by stage name, built or reused as `run_pipeline` would,
+    without building ``node`` itself (what `cowvla bench train` times a stage's setup on)."""
+    done: dict[str, StageOutcome] = {}
+    for dep in STAGES[node].inputs(cfg):
+        done.update(run_pipeline(cfg, target=dep, log=log))
+    return _by_stage(STAGES[node].inputs(cfg), {name: outcome.artifact for name, outcome in done.items()})
+
+
 def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, StageOutcome]:
-    unknown = [s for s in cfg.stages.force if s not in STAGE_NAMES and s not in STAGES]
-    if unknown:
-        raise UserError(f"stages.force: unknown stage(s) {unknown}; expected some of {list(STAGE_NAMES)}")
     if cfg.threads > 0:
         # On a shared machine one thread per process avoids OpenMP threads waiting on each other.
         torch.set_num_threads(cfg.threads)

@@ -29,7 +29,7 @@ from cowvla.stages.vla_common import (
 from cowvla.stages.vq import load_tokens
 from cowvla.tokenizers.vocab import VocabLayout
 
-VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
+VERSION = 2  # of what this stage computes: bump it when that changes (it enters the artifact key)
 
 
 def uses_latent(cfg: DictConfig) -> bool:

@@ -12,12 +12,14 @@ and their own config, so every variant of a sweep shares them.
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from cowvla.artifacts import Artifact
 from cowvla.benchmarks import get_benchmark
 from cowvla.data.frames import SplitFrames, to_tensor
 from cowvla.data.lerobot import ENV_STATE_KEY, LeRobotDataset
@@ -28,6 +30,7 @@ from cowvla.policy.reference import PixelBCPolicy, StateBCPolicy
 from cowvla.stages.base import MODEL_DIR, MODEL_FILES, StageContext, plain
 from cowvla.stages.fast import chunks_at_every_step
 from cowvla.stages.vla_common import text_ids
+from cowvla.tokenizers.text import TextIds
 from cowvla.training.loop import train
 
 VERSION = 1  # of what this stage computes: bump it when that changes (it enters the artifact key)
@@ -79,7 +82,7 @@ def _fit(ctx: StageContext, out: Path, model: torch.nn.Module, inputs, text_ids,
         return {"inputs": x, "text_ids": text_ids[idx], "target": targets[idx]}
 
     result = train(_ChunkBC(model, augment), make_batch, len(targets), optim, out, ctx.tracker, seed=ctx.cfg.seed,
-                   device=ctx.device, desc=desc, cpu_bf16=ctx.cfg.perf.cpu_bf16)
+                   perf=ctx.cfg.perf, device=ctx.device, desc=desc)
     model.save_pretrained(out / MODEL_DIR)
     return {"samples": len(targets), "steps": result.steps, "samples_seen": result.steps * optim.batch_size,
             "train_seconds": result.total_seconds,
@@ -116,8 +119,16 @@ def build_pixel_bc(ctx: StageContext, out: Path) -> dict:
                 augment=True, desc="pixel_bc")
 
 
+REFERENCE_POLICIES = {"state_bc": (StateBC, StateBCPolicy), "pixel_bc": (PixelBC, PixelBCPolicy)}
+
+
+def reference_policy_maker(artifact: Artifact, text: TextIds, device: torch.device | str = "cpu"):
+    """Load a ``state_bc`` / ``pixel_bc`` artifact's model once; the function returned builds its
+    evaluator policies over it (``text``: the instruction ids of its data), each with its own episodes."""
+    model_class, policy_class = REFERENCE_POLICIES[artifact.stage]
+    return partial(policy_class, model_class.from_pretrained(artifact.path / MODEL_DIR, device), text)
+
+
 def load_reference_policy(ctx: StageContext, kind: str):
     """The evaluator's policy for the run's ``state_bc`` / ``pixel_bc`` artifact."""
-    model_class, policy_class = {"state_bc": (StateBC, StateBCPolicy), "pixel_bc": (PixelBC, PixelBCPolicy)}[kind]
-    model = model_class.from_pretrained(ctx.input_path(kind) / MODEL_DIR, ctx.device)
-    return policy_class(model, text_ids(ctx.input_path("data")))
+    return reference_policy_maker(ctx.inputs[kind], text_ids(ctx.input_path("data")), ctx.device)()

@@ -13,17 +13,18 @@ consumer, and a consumer reads it as its input ``latents``. A new stage is one m
 ``inputs``/``config_slice``/``build``/``VERSION`` and one entry here.
 
 Config values that pick an implementation are checked against the registry that dispatches on
-them (`CHOICES`), so a new pre-training layout, latent target, extractor, latent-action model
-or evaluation policy is one registry entry.
+them (`CHOICES`), and what each entry needs of the rest of the config is checked from the entry
+(`check_config`, called by `cowvla.config.compose` before anything runs), so a new pre-training
+layout, latent target, extractor, latent-action model or evaluation policy is one registry entry.
 """
 
 from __future__ import annotations
 
-from cowvla.stages import data, eval as eval_stage, fast, finetune, lam, latents, lme, pretrain, reference_bc, vq
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from cowvla.errors import UserError
-from cowvla.stages.base import Stage
+from cowvla.stages import data, eval as eval_stage, fast, finetune, lam, latents, lme, pretrain, reference_bc, vq
+from cowvla.stages.base import Stage, plain
 
 STAGES: dict[str, Stage] = {
     "data": Stage("data", lambda cfg: [], data.config_slice, data.build, data.VERSION),
@@ -57,11 +58,30 @@ CHOICES: dict[str, tuple[str, ...]] = {
 }
 
 
-def check_choices(cfg: DictConfig) -> None:
-    """Raise UserError (one line) for a config value no registry implements."""
+def check_config(cfg: DictConfig) -> None:
+    """Raise UserError (one line) for a config the stages cannot run: a value no registry
+    implements, an unknown stage to force, or what the chosen entries need missing."""
     for key, allowed in CHOICES.items():
-        value = cfg
-        for part in key.split("."):
-            value = value[part]
+        value = OmegaConf.select(cfg, key)
         if value not in allowed:
             raise UserError(f"{key}={value}: expected one of {', '.join(allowed)}")
+    unknown = [s for s in cfg.stages.force if s not in STAGE_NAMES and s not in STAGES]
+    if unknown:
+        raise UserError(f"stages.force: unknown stage(s) {unknown}; expected some of {list(STAGE_NAMES)}")
+    pre = cfg.pretrain
+    needs = pretrain.LAYOUTS[pre.layout].needs
+    if needs and not STAGES[needs].enabled(cfg):
+        options = [f"{needs}={name}" for name in CHOICES.get(f"{needs}.kind", ()) if name != lam.NONE]
+        raise UserError(f"pretrain.layout={pre.layout} needs {' or '.join(options) or f'the {needs} stage'}")
+    if pre.target != latents.NO_TARGET and cfg.lme.kind != latents.TARGETS[pre.target].extractor:
+        raise UserError(f"pretrain.target={pre.target} needs lme={latents.TARGETS[pre.target].extractor}")
+    # The chosen models' own config classes check their sizes (as their stages will build them).
+    models = {"lme": lme.EXTRACTORS[cfg.lme.kind].config}
+    if cfg.lam.kind != lam.NONE:
+        models["lam"] = lam.MODELS[cfg.lam.kind].config
+    for group, config_class in models.items():
+        kind = cfg[group].kind
+        try:
+            config_class(**plain(cfg.model[kind]))
+        except (TypeError, ValueError) as exc:
+            raise UserError(f"model.{kind} ({group}={kind}): {exc}") from None

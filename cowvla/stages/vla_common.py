@@ -99,14 +99,13 @@ class VLASetup:
 
 
 def train_setup(ctx, setup: VLASetup, out: Path, on_checkpoint=None) -> TrainResult:
-    """The training loop on a stage's setup, on this stage's ranks and with its perf switches."""
+    """The training loop on a stage's setup, on this stage's ranks and with the run's perf switches."""
     if ctx.cfg.perf.shard == "fsdp2" and not ctx.world.distributed:
         print(f"[{setup.desc}] perf.shard=fsdp2: one process, nothing to shard across; training unsharded "
               "(start it with torchrun --nproc_per_node=K to shard)", file=sys.stderr)
     return train(VLATraining(setup.model), setup.make_batch, len(setup.sequences), setup.optim, out, ctx.tracker,
-                 seed=ctx.cfg.seed, device=ctx.device, desc=setup.desc, on_checkpoint=on_checkpoint,
-                 world=ctx.world, prefetch=ctx.cfg.perf.prefetch, shard=ctx.cfg.perf.shard,
-                 cpu_bf16=ctx.cfg.perf.cpu_bf16)
+                 seed=ctx.cfg.seed, perf=ctx.cfg.perf, device=ctx.device, desc=setup.desc,
+                 on_checkpoint=on_checkpoint, world=ctx.world)
 
 
 class VLATraining(torch.nn.Module):

@@ -72,7 +72,7 @@ def build(ctx: StageContext, out: Path) -> dict:
     model = VisualTokenizer(model_config(cfg))
     result = train(
         model, lambda draw: {IMAGES: to_tensor(train_frames[draw.indices])}, len(train_frames), train_cfg.optim,
-        out, ctx.tracker, seed=cfg.seed, device=ctx.device, desc="vq", cpu_bf16=cfg.perf.cpu_bf16,
+        out, ctx.tracker, seed=cfg.seed, perf=cfg.perf, device=ctx.device, desc="vq",
     )
     model.eval()
     with torch.no_grad():

@@ -2,9 +2,9 @@
 
 Local layout (``paths.runs/<run_id>/``): ``config.yaml`` (resolved Hydra config), ``run.json``
 (stage, group, ablation, artifact key, status, times, code version), ``metrics.jsonl`` (one JSON
-object per logged step), ``summary.json`` (final metrics) and ``media.jsonl`` (the name and file of
-every image or video logged, so dashboards and reports find them without W&B). W&B gets the same: ``group`` = experiment
-or sweep, ``job_type`` = stage, tags = ablation and benchmark, config = resolved config, and
+object per logged step), ``summary.json`` (final metrics) and ``media.jsonl`` (the name and file,
+relative to the run folder, of every image or video logged, so dashboards and reports find them
+without W&B). W&B gets the same: ``group`` = experiment or sweep, ``job_type`` = stage, tags = ablation and benchmark, config = resolved config, and
 writes its offline files under ``<run_id>/wandb``.
 
 W&B is a mirror, never a reason to lose a run: if it fails to start or fails mid-run, one
@@ -72,9 +72,11 @@ class TrackedRun:
 
     def log_media(self, name: str, path: Path) -> None:
         """An image (png) or a video (mp4) already written to disk."""
+        # A stage writes into its artifact's work directory, renamed into place when it ends; the
+        # path is kept relative to the run, so a moved output root keeps its reports' media.
+        where = os.path.relpath(finished_path(Path(path).resolve()), self.dir.resolve())
         with open(self.dir / "media.jsonl", "a") as index:
-            # a stage writes into its artifact's work directory, renamed into place when it ends
-            index.write(json.dumps({"name": name, "path": str(finished_path(Path(path).resolve()))}) + "\n")
+            index.write(json.dumps({"name": name, "path": where}) + "\n")
         if self.wandb is None:
             return
         import wandb

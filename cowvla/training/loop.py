@@ -2,17 +2,18 @@
 
 A stage hands over a model whose ``training_losses(batch, step)`` returns ``(loss, metrics)``,
 a ``make_batch(draw)`` function (``draw``: a `cowvla.training.batches.Draw`, the step's dataset
-indices and the pass over the dataset each belongs to), and its optimisation config. The loop owns AdamW with
-linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU unless ``cpu_bf16``),
-DistributedDataParallel when the stage is trained by every rank of a torchrun job (``world``;
-see `cowvla.training.distributed`) or FSDP2 with ``shard="fsdp2"`` (`cowvla.training.sharding`),
-a progress bar with loss and throughput, periodic metrics, atomic checkpoints (rank 0 writes,
-every rank resumes from them), and the NaN/Inf guard. An
+indices and the pass over the dataset each belongs to), its optimisation config and the run's speed
+switches (``perf``, the config's ``perf.*``: how fast, never what). The loop owns AdamW with
+linear warm-up and cosine decay, gradient clipping, bf16 autocast on GPU (fp32 on CPU unless
+``perf.cpu_bf16``), DistributedDataParallel when the stage is trained by every rank of a torchrun
+job (``world``; see `cowvla.training.distributed`) or FSDP2 with ``perf.shard="fsdp2"``
+(`cowvla.training.sharding`), a progress bar with loss and throughput, periodic metrics, atomic
+checkpoints (rank 0 writes, every rank resumes from them), and the NaN/Inf guard. An
 optional adversary (the extractor's PatchGAN discriminator) is stepped after the generator with
-its own optimizer. ``prefetch`` collates the next batch on a background thread while this one
-trains (a `cowvla bench train` lever).
+its own optimizer. ``perf.prefetch`` collates the next batch on a background thread while this
+one trains.
 
-    result = train(model, make_batch, dataset_size, optim_cfg, work_dir, tracker, seed)
+    result = train(model, make_batch, dataset_size, optim_cfg, work_dir, tracker, seed, cfg.perf)
 """
 
 from __future__ import annotations
@@ -107,26 +108,26 @@ def train(
     work_dir: Path,
     tracker: Any,
     seed: int,
+    perf: Any,
     device: torch.device = torch.device("cpu"),
     adversary: Adversary | None = None,
     desc: str = "train",
     on_checkpoint: Callable[[int], None] | None = None,
     world: World = SINGLE,
-    prefetch: bool = False,
-    shard: str = "none",
-    cpu_bf16: bool = False,
 ) -> TrainResult:
     """Train ``model`` for ``optim.steps`` steps, resuming from ``work_dir/checkpoints``.
 
     With ``world.distributed`` every rank calls this with the same arguments; each draws its
     share of the global batch ``optim.batch_size`` and gradients are all-reduced. Only rank 0
     writes checkpoints and logs; every rank resumes from rank 0's checkpoint (``work_dir`` of the
-    other ranks links it, see `cowvla.stages.pipeline`). With ``shard="fsdp2"`` and several ranks
-    the model is sharded in place and stays so: save it with `sharding.full_state_dict`.
+    other ranks links it, see `cowvla.stages.pipeline`). With ``perf.shard="fsdp2"`` and several
+    ranks the model is sharded in place and stays so: save it with `sharding.full_state_dict`.
+    ``perf`` is the config's ``perf`` node (``shard``, ``cpu_bf16``, ``prefetch``); the decoder's ``attention`` and
+    ``compile`` act where it is built, not here.
     """
     seed_everything(seed)
     model.to(device)
-    sharded = shard == "fsdp2" and world.distributed
+    sharded = perf.shard == "fsdp2" and world.distributed
     if sharded:
         if adversary is not None:
             raise ValueError("shard=fsdp2 does not shard an adversary; only the VLA stages shard")
@@ -154,10 +155,11 @@ def train(
     earlier_seconds = checkpoint_seconds(ckpt) if start else 0.0  # steps after it were lost and are redone
     if start and world.main:
         print(f"[{desc}] resuming from checkpoint at step {start}", file=sys.stderr)
-    autocast = training_autocast(device, cpu_bf16)
+    autocast = training_autocast(device, perf.cpu_bf16)
     bar = tqdm(range(start, optim.steps), desc=desc, initial=start, total=optim.steps,
                disable=not world.main, dynamic_ncols=True, leave=False)
-    batches = _batches(lambda step: _to_device(make_batch(order.draw(step)), device), start, optim.steps, prefetch)
+    batches = _batches(lambda step: _to_device(make_batch(order.draw(step)), device), start, optim.steps,
+                       perf.prefetch)
     samples = tokens = 0
     began = time.perf_counter()
     step_seconds: list[float] = []

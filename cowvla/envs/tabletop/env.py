@@ -41,6 +41,9 @@ class Observation:
     arm_mask: np.ndarray
     step: np.ndarray
 
+    def main_views(self, members: Sequence[int]) -> np.ndarray:
+        return self.image[list(members)]
+
 
 class TabletopVecEnv:
     """A batch of environments, one task each.

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from cowvla.benchmarks.base import TaskSpec
+from cowvla.envs.task import TaskSpec
 from cowvla.envs.tabletop.catalog import OBJECT_NAMES, RECEPTACLE_PREPOSITION, TABLE_REGION_PHRASE
 
 SUITES = ("spatial", "object", "goal", "long")
