@@ -8,6 +8,7 @@ from typing import get_args, get_type_hints
 import pytest
 from omegaconf import DictConfig, OmegaConf
 
+from cowvla.benchmarks.metaworld import missing_simulator
 from cowvla.config.compose import compose, group_options
 from cowvla.config.schema import LIMITS, CowvlaConf
 from cowvla.errors import UserError
@@ -24,6 +25,11 @@ COMPANIONS = {"lme=wan": ["pretrain.target=wan", "pretrain.clip_len=17"], "lam=n
 def test_every_option_of_every_group_composes(group):
     for option in group_options(group):
         override = f"{group}={option}"
+        if option.startswith("metaworld_") and missing_simulator() is not None:
+            # Every stage of a Meta-World run needs its simulator: without it, composing stops with the fix.
+            with pytest.raises(UserError, match="make metaworld-deps"):
+                compose([override])
+            continue
         cfg = compose([override, *COMPANIONS.get(override, [])])
         assert cfg.seed == 0
         OmegaConf.to_container(cfg, throw_on_missing=True)  # the YAML sets every key the schema types
