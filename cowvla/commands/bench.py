@@ -11,6 +11,8 @@
   (`cowvla.commands.bench_train`; prints its own table).
 - ``lme``: the extractor's training step under the configured loss and under ``--compare``
   settings (`cowvla.commands.bench_lme`).
+- ``stages``: the chain up to a node (default pretrain) from the same data, serial and then with
+  independent stages side by side (`cowvla.stages.scheduler`), wall time of each and the ratio.
 - ``serve``: a served policy's decisions/s and p50/p99 latency over loopback for 1 and 8
   clients, beside the same policy in process (`cowvla.commands.bench_serve`).
 """
@@ -135,16 +137,59 @@ def bench_serve_command(args: list[str]) -> dict:
     return bench_serve(args)
 
 
+def bench_stages_command(args: list[str]) -> dict:
+    """The chain up to ``--target`` (default: pretrain) from the same data, built one stage after
+    the other in one process and then with independent stages side by side (`perf.concurrent_stages`):
+    wall seconds of each, each stage's seconds, and the ratio. The data are built once, outside both."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from cowvla.stages.pipeline import run_pipeline
+    from cowvla.stages.registry import STAGES
+    from cowvla.stages.scheduler import core_budget
+
+    target, overrides = "pretrain", list(args)
+    if "--target" in overrides:
+        at = overrides.index("--target")
+        if at + 1 >= len(overrides) or overrides[at + 1] not in STAGES:
+            raise UserError(f"bench stages --target: expected one of {', '.join(STAGES)}")
+        target = overrides[at + 1]
+        del overrides[at:at + 2]
+    cfg = compose(overrides)
+    root = Path(cfg.paths.root)
+    root.mkdir(parents=True, exist_ok=True)
+    result = {"target": target, "threads": core_budget(cfg)}
+    with tempfile.TemporaryDirectory(prefix="bench-stages-", dir=root) as scratch:
+        shared = Path(scratch) / "data"
+        run_pipeline(compose([*overrides, f"paths.root={shared}", "perf.concurrent_stages=false"]), target="data",
+                     log=lambda line: None)
+        for mode, concurrent in (("serial", False), ("concurrent", True)):
+            mode_root = Path(scratch) / mode
+            (mode_root / cfg.paths.artifacts).mkdir(parents=True)
+            (mode_root / cfg.paths.artifacts / "data").symlink_to(shared / cfg.paths.artifacts / "data")
+            mode_cfg = compose([*overrides, f"paths.root={mode_root}", f"perf.concurrent_stages={str(concurrent).lower()}"])
+            started = time.perf_counter()
+            outcomes = run_pipeline(mode_cfg, target=target)
+            result[mode] = {"wall_s": round(time.perf_counter() - started, 1),
+                            "stages_s": {n: round(o.seconds, 1) for n, o in outcomes.items() if not o.reused}}
+            shutil.rmtree(mode_root)
+    result["serial_over_concurrent"] = round(result["serial"]["wall_s"] / result["concurrent"]["wall_s"], 3)
+    return result
+
+
 # name -> function of the remaining arguments: a dict printed as JSON, or None (printed its own table)
 BENCHMARKS = {"env": bench_env_command, "tokenize": bench_tokenize_command, "paper": bench_paper_command,
-              "train": bench_train_command, "lme": bench_lme_command, "serve": bench_serve_command}
+              "train": bench_train_command, "lme": bench_lme_command, "serve": bench_serve_command,
+              "stages": bench_stages_command}
 
 
 def usage() -> str:
     return (f"usage: cowvla bench WHAT [OVERRIDES ...]\n\nbenchmarks: {', '.join(BENCHMARKS)}\n"
             "  cowvla bench train [--variants a,b] [--stages pretrain,finetune] [--steps N] [--warmup W] [--profile]\n"
             "  cowvla bench lme [--steps N] [--warmup W] [--compare KEY=VALUE[,KEY=VALUE]]...\n"
-            "  cowvla bench serve [checkpoint=DIR] [--clients 1,8] [--decisions N] [--warmup W]")
+            "  cowvla bench serve [checkpoint=DIR] [--clients 1,8] [--decisions N] [--warmup W]\n"
+            "  cowvla bench stages [--target NODE]   # the chain serial, then independent stages side by side")
 
 
 def run(args: list[str]) -> int:

@@ -58,14 +58,13 @@ def comparison_table(columns: dict[str, dict], measure: str = "success") -> str:
     return "\n".join(lines)
 
 
-def _baseline(cfg: DictConfig, policy: str) -> tuple[dict, dict]:
-    """The policy's eval summary, and the training budget of its reference stage (if any)."""
-    from cowvla.stages.pipeline import run_pipeline
+def _baseline_cfg(cfg: DictConfig, policy: str) -> DictConfig:
+    """The config that evaluates ``policy`` on the same states as the trained policy (no videos)."""
+    return OmegaConf.merge(cfg, {"eval": {"policy": policy, "n_videos": 0}})
 
-    base = OmegaConf.merge(cfg, {"eval": {"policy": policy, "n_videos": 0}})
-    outcomes = run_pipeline(base, target="eval", log=lambda line: print(line) if "[ran" in line else None)
-    summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
-    return summary, _budgets(outcomes, (policy,))
+
+def _summary(outcomes: dict) -> dict:
+    return json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
 
 
 def _budgets(outcomes: dict, stages: tuple[str, ...]) -> dict:
@@ -130,7 +129,7 @@ def _is_main() -> bool:
 def run(overrides: list[str]) -> int:
     from cowvla.benchmarks import get_benchmark
     from cowvla.config.compose import compose
-    from cowvla.stages.pipeline import run_pipeline
+    from cowvla.stages.pipeline import concurrent, run_pipeline, run_pipelines
     from cowvla.training import distributed
 
     cfg = compose(overrides)
@@ -141,22 +140,28 @@ def run(overrides: list[str]) -> int:
     benchmark = get_benchmark(cfg.benchmark)
     if (reason := benchmark.simulator_missing()) is not None:
         return _train_without_simulator(cfg, name, reason)
-    outcomes = run_pipeline(cfg, target="eval")
-    # Under torchrun the ranks part here: the baselines and the tables are rank 0's, in one process.
-    distributed.shutdown()
-    if not _is_main():
-        return 0
+    baselines = [p for p in BASELINES + tuple(cfg.reference.rows) if p in benchmark.baselines]
+    jobs = [(_baseline_cfg(cfg, policy), "eval") for policy in baselines] if cfg.eval.policy == "checkpoint" else []
+    if concurrent(cfg):  # one process: the baselines' stages (the ladder's rows) run beside the chain's
+        outcomes, *others = run_pipelines([(cfg, "eval"), *jobs])
+    else:
+        outcomes = run_pipeline(cfg, target="eval")
+        # Under torchrun the ranks part here: the baselines and the tables are rank 0's, in one process.
+        distributed.shutdown()
+        if not _is_main():
+            return 0
+        others = [run_pipeline(job, target, log=lambda line: print(line) if "[ran" in line else None)
+                  for job, target in jobs]
     print(_ran_line(outcomes))
-    summary = json.loads((outcomes["eval"].artifact.path / "summary.json").read_text())
+    summary = _summary(outcomes)
     trained = f"{name} ({cfg.eval.policy})"
     columns = {trained: _suite_rates(summary)}
     record = {trained: {"summary": summary, "stage_seconds": {n: o.seconds for n, o in outcomes.items()},
                         "budget": _budgets(outcomes, ("pretrain", "finetune"))}}
-    if cfg.eval.policy == "checkpoint":
-        for policy in [p for p in BASELINES + tuple(cfg.reference.rows) if p in benchmark.baselines]:
-            other, budget = _baseline(cfg, policy)
-            columns[policy] = _suite_rates(other)
-            record[policy] = {"summary": other, "budget": budget}
+    for (job, _), other in zip(jobs, others):
+        policy = job.eval.policy
+        columns[policy] = _suite_rates(_summary(other))
+        record[policy] = {"summary": _summary(other), "budget": _budgets(other, (policy,))}
     print(comparison_table(columns))
     print(comparison_table(columns, "progress"))
     print("training budgets (samples: training examples drawn, steps x batch size):")

@@ -267,6 +267,7 @@ class PerfConf:
     compile: bool = MISSING  # torch.compile each decoder layer
     shard: str = MISSING  # none | fsdp2 (cowvla.training.sharding)
     cpu_bf16: bool = MISSING  # bf16 autocast when training on CPU (CUDA always trains with it)
+    concurrent_stages: bool = MISSING  # independent stages side by side on the CPU (cowvla.stages.scheduler)
     env_workers: int = limits(at_least=1)  # processes recording a simulator benchmark's episodes (Meta-World; 1: in this one)
 
 

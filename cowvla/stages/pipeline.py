@@ -8,6 +8,7 @@ prints one line per stage saying whether it was reused or ran, and how long it t
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -87,7 +88,31 @@ def build_inputs(cfg: DictConfig, node: str, log=print) -> dict[str, Artifact]:
     return _by_stage(STAGES[node].inputs(cfg), {name: outcome.artifact for name, outcome in done.items()})
 
 
+def concurrent(cfg: DictConfig) -> bool:
+    """Whether independent stages run side by side (`cowvla.stages.scheduler`): asked for, on the
+    CPU, in one process (torchrun's ranks build stages together), with at least 2 cores to share."""
+    from cowvla.stages.scheduler import core_budget
+
+    return (cfg.perf.concurrent_stages and int(os.environ.get("WORLD_SIZE", "1")) == 1
+            and pick_device(cfg.device).type == "cpu" and core_budget(cfg) >= 2)
+
+
+def run_pipelines(jobs: list[tuple[DictConfig, str]], log=print) -> list[dict[str, StageOutcome]]:
+    """Several ``(cfg, target)`` pipelines (a main job and its baselines): side by side where
+    `concurrent` allows (a stage they share is built once), else one after the other."""
+    if len(jobs) > 0 and concurrent(jobs[0][0]):
+        from cowvla.stages.scheduler import run_concurrently
+
+        return run_concurrently(jobs, log=log)
+    return [_run_serially(cfg, target, log) for cfg, target in jobs]
+
+
 def run_pipeline(cfg: DictConfig, target: str = "eval", log=print) -> dict[str, StageOutcome]:
+    """Build ``target`` and what it needs for ``cfg``; node -> outcome."""
+    return run_pipelines([(cfg, target)], log=log)[0]
+
+
+def _run_serially(cfg: DictConfig, target: str, log) -> dict[str, StageOutcome]:
     if cfg.threads > 0:
         # On a shared machine one thread per process avoids OpenMP threads waiting on each other.
         torch.set_num_threads(cfg.threads)
