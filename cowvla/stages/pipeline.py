@@ -3,7 +3,9 @@
 ``run_pipeline(cfg, target="eval")`` walks the stages the variant needs in dependency order,
 computes each key from its config slice, its inputs' keys and its stage version, and either
 reuses the artifact or builds it inside a tracked run (one W&B run per executed stage). It
-prints one line per stage saying whether it was reused or ran, and how long it took.
+prints one line per stage saying whether it was reused or ran, and how long it took. With
+``perf.concurrent_stages`` on a CPU, nodes that do not depend on each other are built side by
+side instead (`cowvla.stages.scheduler`), with the same keys.
 """
 
 from __future__ import annotations
@@ -12,71 +14,21 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from cowvla.artifacts import SCRATCH_DIR, Artifact, ArtifactStore, artifact_key
+from cowvla.artifacts import SCRATCH_DIR, Artifact, ArtifactStore
 from cowvla.errors import UserError
 from cowvla.stages.base import Stage, StageContext
-from cowvla.stages.registry import STAGE_ORDER, STAGES
+from cowvla.stages.graph import StageOutcome, by_stage, plan_keys, runs_root, store_for
+from cowvla.stages.registry import STAGES
 from cowvla.tracking import start_run
 from cowvla.training import distributed
 from cowvla.training.distributed import SINGLE, World
 from cowvla.training.loop import pick_device
 from cowvla.training.seed import seed_everything
-
-
-@dataclass
-class StageOutcome:
-    stage: str
-    key: str
-    reused: bool
-    seconds: float
-    artifact: Artifact
-
-
-def store_for(cfg: DictConfig) -> ArtifactStore:
-    return ArtifactStore(Path(cfg.paths.root) / cfg.paths.artifacts)
-
-
-def runs_root(cfg: DictConfig) -> Path:
-    return Path(cfg.paths.root) / cfg.paths.runs
-
-
-def required_stages(cfg: DictConfig, target: str) -> list[str]:
-    """The enabled nodes ``target`` depends on (itself included), in pipeline order."""
-    needed: set[str] = set()
-
-    def visit(name: str) -> None:
-        if name in needed:
-            return
-        stage = STAGES[name]
-        if not stage.enabled(cfg):
-            return
-        needed.add(name)
-        for dep in stage.inputs(cfg):
-            visit(dep)
-
-    visit(target)
-    return [name for name in STAGE_ORDER if name in needed]
-
-
-def _by_stage(stage_inputs: list[str], done: dict) -> dict:
-    """A node's inputs, named by their stage (``latents/pretrain`` is pretrain's ``latents``)."""
-    return {STAGES[dep].name: done[dep] for dep in stage_inputs if dep in done}
-
-
-def plan_keys(cfg: DictConfig, target: str = "eval") -> dict[str, str]:
-    """Node → artifact key for this config, without building anything."""
-    keys: dict[str, str] = {}
-    for name in required_stages(cfg, target):
-        stage = STAGES[name]
-        keys[name] = artifact_key(stage.name, stage.config_slice(cfg), _by_stage(stage.inputs(cfg), keys),
-                                  stage.version)
-    return keys
 
 
 def build_inputs(cfg: DictConfig, node: str, log=print) -> dict[str, Artifact]:
@@ -85,7 +37,7 @@ def build_inputs(cfg: DictConfig, node: str, log=print) -> dict[str, Artifact]:
     done: dict[str, StageOutcome] = {}
     for dep in STAGES[node].inputs(cfg):
         done.update(run_pipeline(cfg, target=dep, log=log))
-    return _by_stage(STAGES[node].inputs(cfg), {name: outcome.artifact for name, outcome in done.items()})
+    return by_stage(STAGES[node].inputs(cfg), {name: outcome.artifact for name, outcome in done.items()})
 
 
 def concurrent(cfg: DictConfig) -> bool:
@@ -126,7 +78,7 @@ def _run_serially(cfg: DictConfig, target: str, log) -> dict[str, StageOutcome]:
     reseed = True
     for name, key in keys.items():
         stage = STAGES[name]
-        inputs = _by_stage(stage.inputs(cfg), {dep: o.artifact for dep, o in outcomes.items()})
+        inputs = by_stage(stage.inputs(cfg), {dep: o.artifact for dep, o in outcomes.items()})
         config_slice = stage.config_slice(cfg)
         collective = world.distributed and stage.distributed
         started = time.perf_counter()

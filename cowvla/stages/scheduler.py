@@ -27,6 +27,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from cowvla.errors import NonFiniteLossError, StorageError, UserError
+from cowvla.stages.graph import StageOutcome, plan_keys, store_for
 from cowvla.stages.registry import STAGES
 
 # Errors a child reports by name, re-raised here so the CLI prints them as it would serially.
@@ -60,8 +61,6 @@ class Task:
 
 def plan_tasks(jobs: list[tuple[DictConfig, str]]) -> tuple[list[Task], list[dict[str, tuple[str, str]]]]:
     """The merged graph: tasks in a valid start order, and each job's node -> ident."""
-    from cowvla.stages.pipeline import plan_keys
-
     tasks: dict[tuple[str, str], Task] = {}
     provider: dict[tuple[str, str], tuple[str, str]] = {}  # ident -> the task that builds it
     job_idents: list[dict[str, tuple[str, str]]] = []
@@ -99,8 +98,6 @@ def plan_tasks(jobs: list[tuple[DictConfig, str]]) -> tuple[list[Task], list[dic
 
 def run_concurrently(jobs: list[tuple[DictConfig, str]], log=print) -> list[dict]:
     """Build every job's stages; return each job's node -> StageOutcome, as ``run_pipeline`` does."""
-    from cowvla.stages.pipeline import StageOutcome, store_for
-
     tasks, job_idents = plan_tasks(jobs)
     store = store_for(jobs[0][0])
     budget = core_budget(jobs[0][0])
@@ -183,7 +180,7 @@ class _Child:
                                          "perf": {"concurrent_stages": False}})
         config.write_text(OmegaConf.to_yaml(cfg, resolve=True))
         env = {**os.environ, "TQDM_POSITION": str(position), "OMP_NUM_THREADS": str(threads)}
-        process = subprocess.Popen([sys.executable, "-m", "cowvla.stages.scheduler", str(config), str(result),
+        process = subprocess.Popen([sys.executable, "-m", "cowvla.stages.child", str(config), str(result),
                                     *built], env=env)
         return cls(task, threads, position, process, result)
 
@@ -212,24 +209,3 @@ class _Child:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
-
-
-def _child_main(config: str, result: str, *built: str) -> int:
-    """In the child: the serial pipeline up to the last of ``built``; report those nodes (or its error)."""
-    from cowvla.stages.pipeline import run_pipeline
-
-    cfg = OmegaConf.create(Path(config).read_text())
-    try:
-        outcomes = run_pipeline(cfg, target=built[-1], log=lambda line: None)
-    except tuple(REPORTED.values()) as exc:
-        Path(result).write_text(json.dumps({"error": [type(exc).__name__, str(exc)]}))
-        return 2 if isinstance(exc, UserError) else 1
-    except KeyboardInterrupt:
-        return 130  # stopped by the parent because a sibling failed; that sibling's error is the one to show
-    report = {n: (outcomes[n].reused, outcomes[n].seconds, outcomes[n].key) for n in built if n in outcomes}
-    Path(result).write_text(json.dumps({"outcomes": report}))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_child_main(*sys.argv[1:]))
