@@ -21,7 +21,7 @@ def test_both_modes_build_the_same_stages_and_leave_nothing_behind(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     report = json.loads(result.stdout[result.stdout.index("{"):])
     assert report["target"] == "pretrain" and report["threads"] == 2
-    built = {"vq", "fast", "lme", "latents/pretrain", "pretrain"}
+    built = {"vq", "lme", "latents/pretrain", "pretrain"}  # pre-training reads no actions: no FAST
     assert set(report["serial"]["stages_s"]) == set(report["concurrent"]["stages_s"]) == built
     assert report["serial_over_concurrent"] == pytest.approx(report["serial"]["wall_s"] / report["concurrent"]["wall_s"],
                                                              rel=0.01)
