@@ -152,11 +152,11 @@ def run_concurrently(jobs: list[tuple[DictConfig, str]], log=print) -> list[dict
 
 
 def _reusable(store, task: Task) -> bool:
-    """Whether the task's artifact exists intact and nobody asked to rebuild it (checked in a child
-    otherwise, where the store's damage policy applies)."""
+    """Whether the task's artifact exists intact and nobody asked to rebuild it or a cache it goes
+    on from (checked in a child otherwise, where the store's damage policy applies)."""
     cfg = task.cfg
     force = set(cfg.stages.force)
-    if task.node in force or task.ident[0] in force:
+    if any(node in force or ident[0] in force for node, ident in [(task.node, task.ident), *task.absorbed]):
         return False
     artifact = store.get(*task.ident)
     return artifact is not None and not artifact.problems(full=cfg.artifacts.verify == "full")

@@ -12,7 +12,7 @@ import pytest
 from cowvla.config.compose import compose
 from cowvla.stages.pipeline import concurrent, plan_keys, store_for
 from cowvla.stages.registry import STAGES
-from cowvla.stages.scheduler import plan_tasks, split_threads
+from cowvla.stages.scheduler import _reusable, plan_tasks, split_threads
 from tests.conftest import SMOKE, run_cli
 
 MOTION_COT = [*SMOKE, "+ablation=motion_cot"]
@@ -106,3 +106,15 @@ def test_a_failing_stage_stops_its_siblings_with_one_line_and_nothing_half_writt
     assert store.get("vq", plan_keys(cfg)["vq"]) is None and store.get("lme", plan_keys(cfg)["lme"]) is None
     assert all(not artifact.problems() for artifact in store.artifacts())  # only finished artifacts (data, fast)
     assert "Traceback" not in result.stderr
+
+
+def test_forcing_a_cache_rebuilds_it_in_its_consumers_child(tmp_path):
+    plain = compose([*MOTION_COT, f"paths.root={tmp_path}"])
+    forced = compose([*MOTION_COT, f"paths.root={tmp_path}", "stages.force=[latents]"])
+    (task,) = [t for t in plan_tasks([(plain, "eval")])[0] if t.node == "pretrain"]
+    store = store_for(plain)
+    store.build("pretrain", task.ident[1], {}, {}, lambda work: (work / "weights").write_bytes(b"0") or {})
+    assert _reusable(store, task)
+    (forced_task,) = [t for t in plan_tasks([(forced, "eval")])[0] if t.node == "pretrain"]
+    assert forced_task.ident == task.ident
+    assert not _reusable(store, forced_task)  # pretrain is not forced, the latents it goes on from are
