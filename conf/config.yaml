@@ -39,9 +39,10 @@ perf:                 # how fast, not what: never part of an artifact key (`cowv
   # attention=eager (torch's fused CPU attention is slower in bf16). It rounds as a GPU does and,
   # like the device, is not part of an artifact key: use stages.force to retrain a cached stage.
   cpu_bf16: false
-  # concurrent_stages (set by the preset): on the CPU, stages that do not depend on each other run
-  # side by side in their own processes, `threads` (else every core) split between them
-  # (cowvla.stages.scheduler).
+  # On the CPU, stages that do not depend on each other side by side in their own processes,
+  # `threads` (else every core) split between them (cowvla.stages.scheduler). Off: on 2 cores VQ and
+  # the extractor side by side train 14% slower than one after the other (docs/results.md#speed).
+  concurrent_stages: false
   env_workers: 2      # processes that record Meta-World's scripted episodes (the data are the same for any number)
 artifacts:
   verify: size        # checks before reusing an artifact: size (manifest + file sizes) | full (+ checksums)

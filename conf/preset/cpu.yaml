@@ -9,8 +9,6 @@ defaults:
   - _self_
   - override /benchmark: tabletop_cpu
 preset: cpu
-perf:
-  concurrent_stages: true   # independent stages side by side on the CPU (conf/config.yaml, perf)
 finetune:
   # Not in the paper: each chunk's continuous actions are also regressed (L1) from the hidden
   # state at its boa, beside the FAST cross-entropy; actions are still decoded as FAST tokens.

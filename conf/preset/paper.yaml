@@ -13,8 +13,6 @@ defaults:
   - /model/vla: paper
   - _self_
 preset: paper
-perf:
-  concurrent_stages: true   # on a CPU machine only; a GPU run builds its stages one after the other
 benchmark:
   image_size: 224
 pretrain:

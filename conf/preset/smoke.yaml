@@ -9,8 +9,6 @@ defaults:
   - /model/vla: smoke
   - _self_
 preset: smoke
-perf:
-  concurrent_stages: false   # starting a process costs more than a smoke stage
 benchmark:
   image_size: 32
   video_episodes_per_task: 1

@@ -54,7 +54,7 @@ def test_concurrency_is_for_one_cpu_process_with_cores_to_share(tmp_path, monkey
     on = [*SMOKE, f"paths.root={tmp_path}", "perf.concurrent_stages=true"]
     assert concurrent(compose([*on, "threads=2"]))
     assert not concurrent(compose([*on, "threads=1"]))  # nothing to split
-    assert not concurrent(compose([*SMOKE, f"paths.root={tmp_path}", "threads=2"]))  # smoke: off
+    assert not concurrent(compose([*SMOKE, f"paths.root={tmp_path}", "threads=2"]))  # off by default
     monkeypatch.setenv("WORLD_SIZE", "2")
     assert not concurrent(compose([*on, "threads=2"]))  # torchrun's ranks build stages together
 
