@@ -20,6 +20,14 @@ torch.set_num_threads(1)
 os.environ.setdefault("WANDB_SILENT", "true")
 
 
+@pytest.fixture(autouse=True)
+def _no_inherited_wandb_service():
+    """Once a W&B run starts in this process, wandb publishes its service in ``WANDB_SERVICE``; a
+    ``cowvla`` subprocess would then attach to this process's service instead of starting its own
+    (and a test of W&B failing to start would see it start)."""
+    os.environ.pop("WANDB_SERVICE", None)
+
+
 @pytest.fixture
 def smoke_overrides(tmp_path: Path) -> list[str]:
     """Overrides that put every artifact and run of a test under its own tmp dir."""
