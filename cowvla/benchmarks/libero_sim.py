@@ -23,6 +23,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 import numpy as np  # noqa: E402
 
 from cowvla.benchmarks.libero_format import GRIPPER_OPEN, LiberoObservation, resize, upright  # noqa: E402
+from cowvla.benchmarks.simulator_batch import SimulatorBatch  # noqa: E402
 from cowvla.envs.task import TaskSpec  # noqa: E402
 
 RENDER_SIZE = 128  # LIBERO's own camera size: the demo files' frames
@@ -81,7 +82,7 @@ def _make_env(libero_suite: str, index: int):
     return env
 
 
-class LiberoVecEnv:
+class LiberoVecEnv(SimulatorBatch):
     """A batch of LIBERO environments, one task each, stepped one after another.
 
     Parameters:
@@ -93,22 +94,19 @@ class LiberoVecEnv:
         pool: where its simulator environments come from and go back to at `close`.
     """
 
+    simulator, action_dim = "LIBERO", 7  # actions: gripper -1 open, +1 close, as recorded
+
     def __init__(self, tasks: Sequence[TaskSpec], image_size: int, views: Sequence[str], settle_steps: int,
                  libero_suites: Sequence[str], pool: EnvPool):
-        if len(tasks) == 0:
-            raise ValueError("tasks is empty; expected at least one LIBERO task")
-        self.tasks, self.num_envs = tuple(tasks), len(tasks)
+        super().__init__(tasks)
         self.image_size, self.views, self.settle_steps = image_size, tuple(views), settle_steps
         self._suites = list(libero_suites)
         self._pool = pool
         self._envs = [pool.take(s, t.index) for s, t in zip(self._suites, self.tasks)]
-        self.max_steps = np.array([t.max_steps for t in tasks])
         self._raw: list[dict] = []
 
-    def reset(self, initial_states: Sequence[int]) -> LiberoObservation:
+    def _reset_members(self, initial_states: Sequence[int]) -> None:
         """Start every environment from its task's official initial state number ``initial_states[b]``."""
-        if len(initial_states) != self.num_envs:
-            raise ValueError(f"reset got {len(initial_states)} initial states for {self.num_envs} environments")
         self._raw = []
         for env, suite, task, i in zip(self._envs, self._suites, self.tasks, initial_states):
             env.reset()
@@ -116,35 +114,10 @@ class LiberoVecEnv:
             for _ in range(self.settle_steps):
                 obs, _, _, _ = env.step(IDLE)
             self._raw.append(obs)
-        self._steps = np.zeros(self.num_envs, dtype=np.int64)
-        self._success = np.zeros(self.num_envs, dtype=bool)
-        self._done = np.zeros(self.num_envs, dtype=bool)
-        return self._observation()
 
-    def step(self, actions: np.ndarray) -> tuple[LiberoObservation, np.ndarray, np.ndarray]:
-        """``(B, 7)`` actions (gripper -1 open, +1 close, as recorded); finished environments are frozen."""
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, 7) or not np.isfinite(actions).all():
-            raise ValueError(f"actions have shape {actions.shape}; expected finite ({self.num_envs}, 7)")
-        for b in np.flatnonzero(~self._done):
-            self._raw[b], _, success, _ = self._envs[b].step(actions[b].tolist())
-            self._steps[b] += 1
-            self._success[b] |= bool(success)
-        self._done |= self._success | (self._steps >= self.max_steps)
-        return self._observation(), self._success.copy(), self._done.copy()
-
-    @property
-    def done(self) -> np.ndarray:
-        return self._done.copy()
-
-    @property
-    def success(self) -> np.ndarray:
-        return self._success.copy()
-
-    def measures(self) -> dict[str, np.ndarray]:
-        """Success is LIBERO's only measure: progress is 0 or 1, grasp and distance unknown (NaN)."""
-        nan = np.full(self.num_envs, np.nan)
-        return {"progress": self._success.astype(float), "grasped_target": nan, "final_distance": nan.copy()}
+    def _step_member(self, member: int, action: np.ndarray) -> bool:
+        self._raw[member], _, success, _ = self._envs[member].step(action.tolist())
+        return bool(success)
 
     def raw_frames(self, view: str) -> np.ndarray:
         """``(B, 128, 128, 3)``: the simulator's own renders of a view, as robosuite returns them (upside down)."""

@@ -41,6 +41,7 @@ from tqdm import tqdm  # noqa: E402
 
 from cowvla.benchmarks.base import Benchmark, TaskSpec, TrainingData  # noqa: E402
 from cowvla.benchmarks.metaworld_spec import ROBOT_TYPE, STATE_NAMES, STATES_PER_SEED  # noqa: E402
+from cowvla.benchmarks.simulator_batch import SimulatorBatch  # noqa: E402
 from cowvla.benchmarks.tabletop import split_seed  # noqa: E402
 from cowvla.data.episode import Episode  # noqa: E402
 from cowvla.errors import UserError  # noqa: E402
@@ -194,7 +195,7 @@ class MetaWorldObservation:
         return self._env.render(members)[:, 0]
 
 
-class MetaWorldVecEnv:
+class MetaWorldVecEnv(SimulatorBatch):
     """A batch of Meta-World environments, one task each, stepped one after another; a finished
     member (success, or Meta-World's step limit) is frozen until the next reset.
 
@@ -204,47 +205,20 @@ class MetaWorldVecEnv:
         render: how frames are rendered.
     """
 
+    simulator, action_dim, action_dtype = "Meta-World", 4, np.float32
+
     def __init__(self, tasks: Sequence[TaskSpec], names: Sequence[str], render: RenderSettings):
-        if len(tasks) == 0:
-            raise ValueError("tasks is empty; expected at least one Meta-World task")
-        self.tasks, self.num_envs, self.render_settings = tuple(tasks), len(tasks), render
+        super().__init__(tasks)
+        self.render_settings = render
         self._sims = [_Sim(name) for name in names]
-        self.max_steps = np.array([t.max_steps for t in tasks])
         self.version = 0
 
-    def reset(self, initial_states: Sequence[int]) -> MetaWorldObservation:
-        if len(initial_states) != self.num_envs:
-            raise ValueError(f"reset got {len(initial_states)} initial states for {self.num_envs} environments")
+    def _reset_members(self, initial_states: Sequence[int]) -> None:
         for sim, state in zip(self._sims, initial_states):
             sim.reset(state)
-        self._steps = np.zeros(self.num_envs, dtype=np.int64)
-        self._success = np.zeros(self.num_envs, dtype=bool)
-        self._done = np.zeros(self.num_envs, dtype=bool)
-        return self._observation()
 
-    def step(self, actions: np.ndarray) -> tuple[MetaWorldObservation, np.ndarray, np.ndarray]:
-        """``(B, 4)`` actions in [-1, 1] (clipped as Meta-World does); finished members are frozen."""
-        actions = np.asarray(actions, dtype=np.float32)
-        if actions.shape != (self.num_envs, 4) or not np.isfinite(actions).all():
-            raise ValueError(f"actions have shape {actions.shape}; expected finite ({self.num_envs}, 4)")
-        for b in np.flatnonzero(~self._done):
-            self._success[b] |= self._sims[b].step(np.clip(actions[b], -1.0, 1.0))
-            self._steps[b] += 1
-        self._done |= self._success | (self._steps >= self.max_steps)
-        return self._observation(), self._success.copy(), self._done.copy()
-
-    @property
-    def done(self) -> np.ndarray:
-        return self._done.copy()
-
-    @property
-    def success(self) -> np.ndarray:
-        return self._success.copy()
-
-    def measures(self) -> dict[str, np.ndarray]:
-        """Success is the only measure: progress is 0 or 1, grasp and distance unknown (NaN)."""
-        nan = np.full(self.num_envs, np.nan)
-        return {"progress": self._success.astype(float), "grasped_target": nan, "final_distance": nan.copy()}
+    def _step_member(self, member: int, action: np.ndarray) -> bool:
+        return self._sims[member].step(np.clip(action, -1.0, 1.0))  # actions in [-1, 1], as Meta-World clips
 
     def render(self, members: Sequence[int] | None = None) -> np.ndarray:
         """``(B, V, H, W, 3)`` uint8: the views of every member (or of ``members``) now, upright."""
