@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup system-deps libero-deps metaworld-deps train reproduce test test-slow test-all
+.PHONY: setup system-deps libero-deps metaworld-deps lerobot-interop train reproduce test test-slow test-all
 
 setup: $(VENV)/.installed
 
@@ -34,6 +34,18 @@ metaworld-deps: setup
 		apt-get install -y -qq --no-install-recommends libosmesa6 >/dev/null; }
 	@$(PY) -c "import metaworld" 2>/dev/null || $(PY) -m pip install -q -e ".[metaworld]"
 
+# LeRobot's own dataset class, for the slow tier's interop test: lerobot 0.4.4 pins torch<2.11 and
+# wandb<0.25, so it gets an environment of its own. Only what its datasets module imports is
+# installed (tests/data/lerobot_env.txt); its robot, viewer and policy dependencies are not.
+LEROBOT_VENV ?= .venv-lerobot
+lerobot-interop: $(LEROBOT_VENV)/.installed
+
+$(LEROBOT_VENV)/.installed: tests/data/lerobot_env.txt
+	python3 -m venv $(LEROBOT_VENV)
+	$(LEROBOT_VENV)/bin/pip install -q -r tests/data/lerobot_env.txt
+	$(LEROBOT_VENV)/bin/pip install -q --no-deps lerobot==0.4.4
+	touch $@
+
 train: setup
 	$(VENV)/bin/cowvla train +ablation=motion_cot
 
@@ -44,8 +56,8 @@ reproduce: setup
 test: setup
 	$(PY) -m pytest -q
 
-test-slow: setup system-deps libero-deps metaworld-deps
+test-slow: setup system-deps libero-deps metaworld-deps lerobot-interop
 	$(PY) -m pytest -q -m slow
 
-test-all: setup system-deps libero-deps metaworld-deps
+test-all: setup system-deps libero-deps metaworld-deps lerobot-interop
 	$(PY) -m pytest -q -m "slow or not slow"
