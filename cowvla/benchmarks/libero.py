@@ -108,6 +108,10 @@ class LiberoBenchmark(Benchmark):
         return sim.LiberoVecEnv(tasks, image_size, self.views, self.settle_steps,
                                 [LIBERO_SUITES[t.suite] for t in tasks], self._pool)
 
+    def shadow_cost(self, suite: str) -> dict:
+        """What the shadow map costs a step of the suite's first task (`libero_sim.shadow_cost`)."""
+        return self._simulator().shadow_cost(LIBERO_SUITES[suite], 0)
+
     def idle_action(self) -> np.ndarray:
         return np.array([0, 0, 0, 0, 0, 0, GRIPPER_OPEN], dtype=np.float32)
 

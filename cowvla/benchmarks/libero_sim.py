@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import time
 import os
 from collections.abc import Sequence
 from functools import lru_cache
@@ -133,3 +134,42 @@ class LiberoVecEnv(SimulatorBatch):
         frames = {v: resize(upright(self.raw_frames(v)), self.image_size) for v in CAMERAS}
         state = np.stack([np.concatenate([o["robot0_eef_pos"], o["robot0_gripper_qpos"]]) for o in self._raw])
         return LiberoObservation(frames["agentview"], frames["wrist"], state.astype(np.float32), self._steps.copy())
+
+
+def shadow_cost(libero_suite: str, index: int, steps: int = 20, seed: int = 0) -> dict:
+    """The shadow map's share of a LIBERO step: one task from its first initial state, ``steps``
+    random actions (each step renders both cameras), with the model's own
+    ``vis.quality.shadowsize``, then with 0, then with its own again. The first run warms the
+    caches and is not timed. Two runs with the same setting already differ a little (the
+    simulator does not restore every part of its state), so the frames' mean difference with the
+    shadow map off is given beside that floor. Also how many of the scene's lights cast
+    shadows: MuJoCo draws a shadow map only for those."""
+    rng = np.random.default_rng(seed)
+    actions = [np.append(rng.uniform(-1, 1, 6), GRIPPER_OPEN).tolist() for _ in range(steps)]
+    env = _make_env(libero_suite, index)
+    out: dict = {}
+    frames = []
+    for shadowsize in (None, 0, None):
+        env.reset()  # robosuite rebuilds the model and its render context on every reset
+        sim = env.env.sim
+        model = sim.model._model
+        out["shadowsize"], out["lights_casting_shadows"] = int(model.vis.quality.shadowsize), int(model.light_castshadow.sum())
+        if shadowsize is not None:
+            # MuJoCo reads shadowsize when the render context is made: make it again.
+            model.vis.quality.shadowsize = shadowsize
+            context = sim._render_context_offscreen
+            context.con.free()
+            context._set_mujoco_context_and_buffers()
+        env.set_init_state(_initial_states(libero_suite, index)[0])
+        cpu, seen = time.process_time(), []
+        for action in actions:
+            obs, _, _, _ = env.step(action)
+            seen.append(obs[CAMERAS["agentview"]])
+        out["cpu_step_ms_shadows_" + ("off" if shadowsize == 0 else "default")] = 1000 * (time.process_time() - cpu) / steps
+        frames.append(np.stack(seen).astype(np.int16))
+    env.close()
+    first, off, again = frames
+    out["mean_pixel_difference_off"] = float(np.abs(off - again).mean())
+    out["mean_pixel_difference_same_setting"] = float(np.abs(first - again).mean())
+    out["step_time_ratio_off"] = out["cpu_step_ms_shadows_off"] / out["cpu_step_ms_shadows_default"]
+    return out

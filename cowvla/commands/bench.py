@@ -2,7 +2,8 @@
 
 - ``env``: environment steps/s with rendering: the tabletop's batched loop at 1, 16 and 64
   environments; a simulator benchmark (``benchmark=libero_spatial``) one environment of its
-  first task, random actions, with the seconds to build and reset it; Meta-World
+  first task, random actions, with the seconds to build and reset it (LIBERO: and with the shadow
+  map at the model's size and off, and the frames' mean difference); Meta-World
   (``benchmark=metaworld_mt10``): recording scripted episodes with the shadow map off and on,
   and evaluation's stepping and rendering, with estimates of the demos' and 500 episodes' CPU time.
 - ``tokenize``: VQ encoding frames/s and FAST chunks/s on the benchmark's data.
@@ -39,8 +40,9 @@ def bench_env_command(overrides: list[str]) -> dict:
         from cowvla.benchmarks import metaworld_sim
 
         return metaworld_sim.speed(benchmark, cfg)
-    if cfg.benchmark.kind != "tabletop":
-        return simulator_speed(get_benchmark(cfg.benchmark), list(cfg.benchmark.suites)[0], cfg.benchmark.image_size)
+    if cfg.benchmark.kind == "libero":
+        benchmark, suite = get_benchmark(cfg.benchmark), list(cfg.benchmark.suites)[0]
+        return {**simulator_speed(benchmark, suite, cfg.benchmark.image_size), "shadow_map": benchmark.shadow_cost(suite)}
     return {f"num_envs={n}": bench_env(n, cfg.benchmark.image_size) for n in (1, 16, 64)}
 
 

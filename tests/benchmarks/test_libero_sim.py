@@ -53,6 +53,14 @@ def test_frames_come_out_upright_and_the_gripper_sign_is_the_recorded_one(bench)
     env.close()
 
 
+def test_libero_scenes_cast_no_shadows_so_the_shadow_map_changes_nothing(bench):
+    # Why LIBERO has no shadows switch (Meta-World has one): its scenes' lights all set
+    # castshadow="false", so MuJoCo draws no shadow map whatever its size (bench env: the step
+    # costs the same and the frames differ no more than two runs with the same setting do).
+    cost = bench.shadow_cost("spatial")
+    assert cost["shadowsize"] > 0 and cost["lights_casting_shadows"] == 0
+
+
 def test_the_evaluator_runs_episodes_in_the_simulator(bench, tmp_path: Path):
     result = evaluate(RandomPolicy(0, action_dim=7), ["spatial"], episodes_per_task=2, image_size=64, batch_size=2,
                       video_dir=tmp_path, n_videos=1, progress=False, task_indices={"spatial": [0]}, benchmark=bench)
