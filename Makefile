@@ -4,6 +4,10 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export OMP_NUM_THREADS ?= 2
+# The tiers run as pytest-xdist workers, one a core (each test uses one thread); a test file stays on
+# one worker, so its module fixtures are built once. The ten slowest tests are listed at the end.
+TEST_WORKERS ?= auto
+PYTEST := $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=10
 
 .PHONY: setup system-deps libero-deps metaworld-deps lerobot-interop train reproduce test test-slow test-all
 
@@ -54,10 +58,10 @@ reproduce: setup
 	$(VENV)/bin/cowvla reproduce --seeds 0,1,2
 
 test: setup
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 test-slow: setup system-deps libero-deps metaworld-deps lerobot-interop
-	$(PY) -m pytest -q -m slow
+	$(PYTEST) -m slow
 
 test-all: setup system-deps libero-deps metaworld-deps lerobot-interop
-	$(PY) -m pytest -q -m "slow or not slow"
+	$(PYTEST) -m "slow or not slow"
