@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import contextlib
 import io
-import time
 import os
+import time
 from collections.abc import Sequence
 from functools import lru_cache
 
