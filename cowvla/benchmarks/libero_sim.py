@@ -139,17 +139,17 @@ class LiberoVecEnv(SimulatorBatch):
 def shadow_cost(libero_suite: str, index: int, steps: int = 20, seed: int = 0) -> dict:
     """The shadow map's share of a LIBERO step: one task from its first initial state, ``steps``
     random actions (each step renders both cameras), with the model's own
-    ``vis.quality.shadowsize``, then with 0, then with its own again. The first run warms the
-    caches and is not timed. Two runs with the same setting already differ a little (the
-    simulator does not restore every part of its state), so the frames' mean difference with the
-    shadow map off is given beside that floor. Also how many of the scene's lights cast
-    shadows: MuJoCo draws a shadow map only for those."""
+    ``vis.quality.shadowsize`` (a warm-up, not timed), then with 0, then with its own again.
+    Two runs with the same setting already differ a little (the simulator does not restore every
+    part of its state), so the frames' mean difference with the shadow map off is given beside
+    that floor. Also how many of the scene's lights cast shadows: MuJoCo draws a shadow map only
+    for those."""
     rng = np.random.default_rng(seed)
     actions = [np.append(rng.uniform(-1, 1, 6), GRIPPER_OPEN).tolist() for _ in range(steps)]
     env = _make_env(libero_suite, index)
     out: dict = {}
-    frames = []
-    for shadowsize in (None, 0, None):
+    frames = {}
+    for run, shadowsize in (("warm-up", None), ("off", 0), ("default", None)):
         env.reset()  # robosuite rebuilds the model and its render context on every reset
         sim = env.env.sim
         model = sim.model._model
@@ -165,11 +165,11 @@ def shadow_cost(libero_suite: str, index: int, steps: int = 20, seed: int = 0) -
         for action in actions:
             obs, _, _, _ = env.step(action)
             seen.append(obs[CAMERAS["agentview"]])
-        out["cpu_step_ms_shadows_" + ("off" if shadowsize == 0 else "default")] = 1000 * (time.process_time() - cpu) / steps
-        frames.append(np.stack(seen).astype(np.int16))
+        if run != "warm-up":
+            out[f"cpu_step_ms_shadows_{run}"] = 1000 * (time.process_time() - cpu) / steps
+        frames[run] = np.stack(seen).astype(np.int16)
     env.close()
-    first, off, again = frames
-    out["mean_pixel_difference_off"] = float(np.abs(off - again).mean())
-    out["mean_pixel_difference_same_setting"] = float(np.abs(first - again).mean())
+    out["mean_pixel_difference_off"] = float(np.abs(frames["off"] - frames["default"]).mean())
+    out["mean_pixel_difference_same_setting"] = float(np.abs(frames["warm-up"] - frames["default"]).mean())
     out["step_time_ratio_off"] = out["cpu_step_ms_shadows_off"] / out["cpu_step_ms_shadows_default"]
     return out
